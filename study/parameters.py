@@ -1,0 +1,1262 @@
+"""Parameter tables of the study, read from ``params/*.csv`` and validated.
+
+Every number used by the models lives in a CSV table under ``params/``: one row per
+symbol, with columns ``symbol,value,unit,source,note``. This module holds the schema
+of every table (symbol -> expected unit and admissible range), reads the files,
+checks every row and the relations between tables, and returns one frozen
+:class:`Parameters` object made of one frozen dataclass per table.
+
+Conventions
+-----------
+* ``value`` is parsed with :func:`float` (never evaluated); NaN and infinities are
+  rejected.
+* ``unit`` must equal, character for character, the unit the schema expects.
+  Angles that the paper prints as multiples of pi are stored with unit ``pi rad``
+  (``0.5`` means pi/2) and converted to radians on load; every angle exposed by
+  the dataclasses is in radians.
+* ``source`` is ``paper Table <n>`` for the rows of the paper's tables (1, 2, 3, 5,
+  6, 7, 8); the other tables hold assumptions (``assumed: <reason>``) or
+  literature references and may not claim the paper as their source.
+* Frames: the vehicle body frame has its origin at the geometric centre of the
+  hull box (Table 5), x forward, y starboard, z down; the object frame has its
+  origin at the centre of the object envelope (Table 8), x along the length,
+  y along the breadth, z down; the world frame is NED. Orientations are roll,
+  pitch, yaw with the ZYX convention ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+* Derived quantities (inertia tensors, displaced volume of the vehicle, added
+  mass, linear damping coefficients) are computed by the models from these
+  primaries and are therefore not typed into any table. The thruster
+  configuration matrix ``H`` is derived here (:attr:`Thrusters.H`).
+
+Errors
+------
+Every problem raises :class:`ParameterError`, naming the file, the row (1-based
+data row, i.e. not counting the header) and/or the symbol, and what was expected.
+All files are read and checked before anything is returned; when several problems
+exist, the error describes the first and lists the others.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Mapping
+
+import numpy as np
+
+from study.paths import PARAMS_DIR, PROJ_ROOT
+
+__all__ = [
+    "ParameterError",
+    "Parameters",
+    "VehicleVehiclePotential",
+    "VehicleObjectPotential",
+    "VehicleEnvironmentPotential",
+    "VehicleCharacteristics",
+    "DHParameters",
+    "ArmCharacteristics",
+    "ObjectCharacteristics",
+    "Environment",
+    "VehicleMassProperties",
+    "LinkMassProperties",
+    "ArmMounting",
+    "Grasps",
+    "ObjectMassProperties",
+    "Thrusters",
+    "Hydrodynamics",
+    "HydroOverride",
+    "load_parameters",
+    "rpy_to_matrix",
+    "HEADER",
+    "OVERRIDE_HEADER",
+    "OVERRIDE_BODIES",
+    "OVERRIDE_DOFS",
+]
+
+#: Columns of every parameter table, in this order.
+HEADER = ("symbol", "value", "unit", "source", "note")
+#: Columns of the optional override table ``hydro_overrides.csv``.
+OVERRIDE_HEADER = (
+    "body", "dof", "added_mass", "linear_damping", "quadratic_damping", "unit_note", "source",
+)
+#: Bodies that ``hydro_overrides.csv`` may refer to.
+OVERRIDE_BODIES = ("vehicle",) + tuple(f"link{i}" for i in range(1, 8)) + ("object",)
+#: Degrees of freedom that ``hydro_overrides.csv`` may refer to (SNAME order).
+OVERRIDE_DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+OVERRIDE_FILE = "hydro_overrides.csv"
+
+N_JOINTS = 7
+N_GRASPS = 4
+N_THRUSTERS = 8
+#: Relative tolerance of the check R2 == 2 R (Table 1).
+R2_TOLERANCE = 1e-12
+#: Geometric tolerance (m) of "point inside a box" checks.
+GEOMETRY_TOLERANCE = 1e-9
+
+
+# --------------------------------------------------------------------------- errors
+class ParameterError(ValueError):
+    """A parameter file is missing, malformed, or holds an inadmissible value.
+
+    Parameters
+    ----------
+    file : str or os.PathLike
+        Path of the offending file.
+    row : int, str or None
+        1-based data row (the header is row 0), or the symbol when the problem
+        concerns a symbol rather than a row (e.g. a missing symbol), or None for
+        a problem of the whole file.
+    message : str
+        What is wrong and what was expected.
+    symbol : str, optional
+        The symbol concerned, when ``row`` is a row number.
+    others : sequence of ParameterError, optional
+        Further problems found in the same load.
+
+    Attributes
+    ----------
+    file, row, message, symbol : as above
+    problems : tuple of ParameterError
+        This problem followed by every other one found.
+    """
+
+    def __init__(self, file, row, message: str, *, symbol: str | None = None,
+                 others: Iterable["ParameterError"] = ()):
+        self.file = str(file)
+        self.row = row
+        self.message = message
+        self.symbol = symbol
+        self.problems = (self,) + tuple(others)
+        super().__init__(self._describe())
+
+    def _location(self) -> str:
+        if isinstance(self.row, int):
+            loc = f"{self.file}, row {self.row}"
+            if self.symbol:
+                loc += f" (symbol '{self.symbol}')"
+            return loc
+        if self.row is not None:
+            return f"{self.file}, symbol '{self.row}'"
+        return self.file
+
+    def _describe(self) -> str:
+        text = f"{self._location()}: {self.message}"
+        rest = self.problems[1:]
+        if rest:
+            text += f"\n... and {len(rest)} more problem(s):"
+            text += "".join(f"\n  {p._location()}: {p.message}" for p in rest)
+        return text
+
+    def __reduce__(self):  # keep pickling working despite the custom __init__
+        return (_rebuild_error, (self.file, self.row, self.message, self.symbol))
+
+
+def _rebuild_error(file, row, message, symbol):
+    return ParameterError(file, row, message, symbol=symbol)
+
+
+# --------------------------------------------------------------------------- schema
+@dataclass(frozen=True)
+class _Rule:
+    """Admissible values of one symbol: a check and the words that describe it."""
+
+    text: str
+    check: Callable[[float], bool]
+
+
+_RULES = {
+    "pos": _Rule("a number > 0", lambda v: v > 0),
+    "nonneg": _Rule("a number >= 0", lambda v: v >= 0),
+    "finite": _Rule("any finite number", lambda v: True),
+    "pos_int": _Rule("an integer >= 1", lambda v: v >= 1 and v == int(v)),
+    "sign": _Rule("-1, 0 or +1", lambda v: v in (-1.0, 0.0, 1.0)),
+}
+_INTEGER_RULES = ("pos_int", "sign")
+
+
+@dataclass(frozen=True)
+class _Spec:
+    unit: str
+    rule: str
+
+
+@dataclass(frozen=True)
+class _TableSchema:
+    file: str
+    paper_table: int | None
+    symbols: Mapping[str, _Spec]
+
+
+def _s(unit: str, rule: str) -> _Spec:
+    return _Spec(unit, rule)
+
+
+def _xyz(prefix: str, unit: str, rule: str) -> dict[str, _Spec]:
+    return {f"{prefix}{c}": _s(unit, rule) for c in "xyz"}
+
+
+def _build_schema() -> dict[str, _TableSchema]:
+    dh: dict[str, _Spec] = {}
+    for i in range(1, N_JOINTS + 1):
+        dh[f"a_{i}"] = _s("m", "finite")
+        dh[f"alpha_{i}"] = _s("pi rad", "finite")
+        dh[f"theta_offset_{i}"] = _s("pi rad", "finite")
+    for i in (2, 4, 6):
+        dh[f"d_{i}"] = _s("m", "finite")
+
+    grasps: dict[str, _Spec] = {}
+    for k in range(1, N_GRASPS + 1):
+        grasps.update(_xyz(f"g{k}_", "m", "finite"))
+        for ang in ("roll", "pitch", "yaw"):
+            grasps[f"g{k}_{ang}"] = _s("pi rad", "finite")
+
+    thrusters: dict[str, _Spec] = {}
+    for k in range(1, N_THRUSTERS + 1):
+        thrusters.update(_xyz(f"T{k}_", "m", "finite"))
+        thrusters.update(_xyz(f"T{k}_d", "1", "finite"))
+        thrusters[f"T{k}_max"] = _s("N", "pos")
+        thrusters[f"T{k}_tau"] = _s("s", "pos")
+
+    return {
+        "vehicle_vehicle": _TableSchema("table1_vehicle_vehicle.csv", 1, {
+            "R": _s("m", "pos"), "k_s": _s("N/m^2", "pos"), "R2": _s("m", "pos"),
+            "k_p": _s("N m^2", "pos"), "d_c": _s("m", "pos"), "k_c": _s("N m^2", "pos"),
+        }),
+        "vehicle_object": _TableSchema("table2_vehicle_object.csv", 2, {
+            "WS_max": _s("m", "pos"), "k_WS": _s("N/m^2", "pos"),
+            "WS_min": _s("m", "pos"), "k_RA": _s("N m^2", "pos"),
+        }),
+        "vehicle_environment": _TableSchema("table3_vehicle_environment.csv", 3, {
+            "d_O": _s("m", "pos"), "k_O": _s("N m^2", "pos"),
+        }),
+        "vehicle": _TableSchema("table5_vehicle.csv", 5, {
+            "dof": _s("1", "pos_int"), "length": _s("m", "pos"), "breadth": _s("m", "pos"),
+            "height": _s("m", "pos"), "mass": _s("kg", "pos"),
+        }),
+        "dh": _TableSchema("table6_dh.csv", 6, dh),
+        "arm": _TableSchema("table7_arm.csv", 7, {
+            "d_1": _s("m", "pos"), "d_3": _s("m", "pos"), "d_5": _s("m", "pos"),
+            "d_7": _s("m", "pos"), "d_l": _s("m", "pos"), "m_l": _s("kg", "pos"),
+        }),
+        "object": _TableSchema("table8_object.csv", 8, {
+            "length": _s("m", "pos"), "breadth": _s("m", "pos"), "height": _s("m", "pos"),
+            "buoyancy_sign": _s("1", "sign"),
+        }),
+        "environment": _TableSchema("environment.csv", None, {
+            "rho_w": _s("kg/m^3", "pos"), "g": _s("m/s^2", "pos"),
+            **_xyz("current_", "m/s", "finite"),
+        }),
+        "vehicle_mass": _TableSchema("vehicle_mass_properties.csv", None, {
+            **_xyz("r_G_", "m", "finite"), **_xyz("r_B_", "m", "finite"),
+            "trim_ratio": _s("1", "pos"),
+        }),
+        "link_mass": _TableSchema("link_mass_properties.csv", None, {
+            "even_link_length": _s("m", "pos"), "link_cg_offset": _s("m", "finite"),
+        }),
+        "arm_mounting": _TableSchema("arm_mounting.csv", None, {
+            **_xyz("base_", "m", "finite"),
+            "base_roll": _s("rad", "finite"), "base_pitch": _s("rad", "finite"),
+            "base_yaw": _s("rad", "finite"),
+        }),
+        "grasps": _TableSchema("grasps.csv", None, grasps),
+        "object_mass": _TableSchema("object_mass_properties.csv", None, {
+            "mass": _s("kg", "pos"), "volume": _s("m^3", "pos"),
+            "added_mass_factor": _s("1", "nonneg"),
+        }),
+        "thrusters": _TableSchema("thrusters.csv", None, thrusters),
+        "hydrodynamics": _TableSchema("hydrodynamics.csv", None, {
+            **_xyz("vehicle_Cd_", "1", "nonneg"), "vehicle_Cd_rot": _s("1", "nonneg"),
+            "link_Cd_cross": _s("1", "nonneg"), "link_Cd_axial": _s("1", "nonneg"),
+            **_xyz("object_Cd_", "1", "nonneg"),
+            "linear_damping_time_constant": _s("s", "pos"),
+        }),
+    }
+
+
+#: Table attribute name -> file, paper table and symbol schema.
+SCHEMA: Mapping[str, _TableSchema] = _build_schema()
+
+
+# --------------------------------------------------------------------------- helpers
+def _ro(values, shape: tuple[int, ...]) -> np.ndarray:
+    """Return a read-only float copy of ``values`` with the given shape."""
+    arr = np.array(values, dtype=float).reshape(shape)
+    arr.setflags(write=False)
+    return arr
+
+
+def rpy_to_matrix(rpy) -> np.ndarray:
+    """Rotation matrix of roll, pitch, yaw angles, ZYX convention.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (3,)
+        Roll, pitch, yaw in rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``: maps vectors from the rotated frame
+        to the reference frame.
+    """
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rz @ ry @ rx
+
+
+# --------------------------------------------------------------------------- tables
+@dataclass(frozen=True)
+class VehicleVehiclePotential:
+    """Vehicle-Vehicle potential parameters (paper Table 1, eqs. 4, 6, 8).
+
+    Attributes
+    ----------
+    R : float
+        Radius of the swarm sphere, m.
+    k_s : float
+        Slope parameter of the swarm potential, N/m^2.
+    R2 : float
+        Upper bound of the polygon potential, m; printed as "2R" and checked to
+        equal ``2 * R``.
+    k_p : float
+        Slope parameter of the polygon potential, N m^2.
+    d_c : float
+        Threshold of the collision potential, m.
+    k_c : float
+        Slope parameter of the collision potential, N m^2.
+    """
+
+    R: float
+    k_s: float
+    R2: float
+    k_p: float
+    d_c: float
+    k_c: float
+
+
+@dataclass(frozen=True)
+class VehicleObjectPotential:
+    """Vehicle-Object potential parameters (paper Table 2, eqs. 11, 13).
+
+    Attributes
+    ----------
+    WS_max : float
+        Outer workspace bound (attraction beyond it), m.
+    k_WS : float
+        Slope parameter of the workspace potential, N/m^2.
+    WS_min : float
+        Inner workspace bound (repulsion below it), m; ``WS_min < WS_max``.
+    k_RA : float
+        Slope parameter of the arm-collision potential, N m^2.
+    """
+
+    WS_max: float
+    k_WS: float
+    WS_min: float
+    k_RA: float
+
+
+@dataclass(frozen=True)
+class VehicleEnvironmentPotential:
+    """Vehicle-Environment (obstacle) potential parameters (paper Table 3, eq. 15).
+
+    Attributes
+    ----------
+    d_O : float
+        Distance below which an obstacle repels a vehicle, m.
+    k_O : float
+        Slope parameter of the obstacle potential, N m^2.
+    """
+
+    d_O: float
+    k_O: float
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleCharacteristics:
+    """I-AUV vehicle characteristics (paper Table 5; dimensions and mass approximate).
+
+    Attributes
+    ----------
+    dof : int
+        Degrees of freedom of the vehicle body.
+    length, breadth, height : float
+        Hull box along body x, y, z, m.
+    mass : float
+        Mass in air of the vehicle without its arm, kg.
+    """
+
+    dof: int
+    length: float
+    breadth: float
+    height: float
+    mass: float
+
+    @property
+    def dimensions(self) -> np.ndarray:
+        """Hull box dimensions ``[length, breadth, height]``, m, shape (3,)."""
+        return _ro([self.length, self.breadth, self.height], (3,))
+
+
+@dataclass(frozen=True, eq=False)
+class DHParameters:
+    """Denavit-Hartenberg parameters of the 7-DOF arm (paper Table 6, d from Table 7).
+
+    Joint ``i`` angle is ``q_i + theta_offset[i-1]`` (Table 6 prints
+    ``theta_i + pi/2`` for joints 2 and 4).
+
+    Attributes
+    ----------
+    a : numpy.ndarray, shape (7,)
+        Link lengths a_i, m.
+    alpha : numpy.ndarray, shape (7,)
+        Link twists alpha_i, rad.
+    d : numpy.ndarray, shape (7,)
+        Link offsets d_i, m: d_2, d_4, d_6 from Table 6, d_1, d_3, d_5, d_7 from
+        Table 7.
+    theta_offset : numpy.ndarray, shape (7,)
+        Constant joint angle offsets, rad.
+    """
+
+    a: np.ndarray
+    alpha: np.ndarray
+    d: np.ndarray
+    theta_offset: np.ndarray
+
+
+@dataclass(frozen=True)
+class ArmCharacteristics:
+    """Robotic arm characteristics (paper Table 7).
+
+    Attributes
+    ----------
+    d_1, d_3, d_5, d_7 : float
+        Lengths of the odd links (DH offsets of Table 6), m.
+    d_l : float
+        Diameter of every link, m.
+    m_l : float
+        Mass of each link, kg (the paper prints "≈ 10" without a unit).
+    """
+
+    d_1: float
+    d_3: float
+    d_5: float
+    d_7: float
+    d_l: float
+    m_l: float
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectCharacteristics:
+    """Transported object envelope (paper Table 8).
+
+    Attributes
+    ----------
+    length, breadth, height : float
+        Envelope along object x, y, z, m.
+    buoyancy_sign : int
+        Sign of (buoyancy - weight): -1 sinks (the paper's "Negative"), 0 neutral,
+        +1 floats. Checked against :class:`ObjectMassProperties`.
+    """
+
+    length: float
+    breadth: float
+    height: float
+    buoyancy_sign: int
+
+    @property
+    def dimensions(self) -> np.ndarray:
+        """Envelope dimensions ``[length, breadth, height]``, m, shape (3,)."""
+        return _ro([self.length, self.breadth, self.height], (3,))
+
+
+@dataclass(frozen=True, eq=False)
+class Environment:
+    """Water and gravity (not from the paper: ``environment.csv``, all assumed).
+
+    Attributes
+    ----------
+    rho_w : float
+        Water density, kg/m^3.
+    g : float
+        Gravitational acceleration, m/s^2 (along +z of the NED world frame).
+    current : numpy.ndarray, shape (3,)
+        Constant water current in the world NED frame, m/s.
+    """
+
+    rho_w: float
+    g: float
+    current: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class VehicleMassProperties:
+    """Vehicle mass properties not given by the paper (``vehicle_mass_properties.csv``).
+
+    Complements Table 5. Inertia follows from Table 5 (uniform cuboid) and the
+    displaced volume from ``trim_ratio``; both are derived by the model.
+
+    Attributes
+    ----------
+    r_G : numpy.ndarray, shape (3,)
+        Centre of gravity in the vehicle body frame, m.
+    r_B : numpy.ndarray, shape (3,)
+        Centre of buoyancy in the vehicle body frame, m.
+    trim_ratio : float
+        Buoyancy of the whole I-AUV (vehicle plus arm) over its weight.
+    """
+
+    r_G: np.ndarray
+    r_B: np.ndarray
+    trim_ratio: float
+
+
+@dataclass(frozen=True)
+class LinkMassProperties:
+    """Arm link geometry not given by the paper (``link_mass_properties.csv``).
+
+    Complements Table 7.
+
+    Attributes
+    ----------
+    even_link_length : float
+        Cylinder length of links 2, 4, 6 (zero DH length, modelled as joint
+        housings), m.
+    link_cg_offset : float
+        Offset of CoG and CoB from the cylinder centre along its axis, m.
+    """
+
+    even_link_length: float
+    link_cg_offset: float
+
+
+@dataclass(frozen=True, eq=False)
+class ArmMounting:
+    """Arm base frame in the vehicle body frame (``arm_mounting.csv``, assumed).
+
+    The paper places the arm on the bow, in the middle of the lower part of the
+    vehicle (Section 3.1); this is its vector d_V^V of eq. 16.
+
+    Attributes
+    ----------
+    base_position : numpy.ndarray, shape (3,)
+        Origin of the arm base frame in the vehicle body frame, m.
+    base_rpy : numpy.ndarray, shape (3,)
+        Roll, pitch, yaw of the base frame relative to the body frame, rad (ZYX).
+    """
+
+    base_position: np.ndarray
+    base_rpy: np.ndarray
+
+    @property
+    def base_rotation(self) -> np.ndarray:
+        """Rotation matrix base frame -> vehicle body frame, shape (3, 3)."""
+        return _ro(rpy_to_matrix(self.base_rpy), (3, 3))
+
+
+@dataclass(frozen=True, eq=False)
+class Grasps:
+    """End-effector grasp frames in the object frame (``grasps.csv``, assumed).
+
+    The paper places the four I-AUVs at the four corners of the object (Section
+    4); the frames themselves are assumed. Row k-1 belongs to vehicle k.
+
+    Attributes
+    ----------
+    position : numpy.ndarray, shape (4, 3)
+        Grasp frame origins in the object frame, m.
+    rpy : numpy.ndarray, shape (4, 3)
+        Roll, pitch, yaw of the grasp frames relative to the object frame, rad
+        (ZYX).
+    """
+
+    position: np.ndarray
+    rpy: np.ndarray
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """Rotation matrices grasp frame -> object frame, shape (4, 3, 3)."""
+        return _ro(np.stack([rpy_to_matrix(r) for r in self.rpy]), (N_GRASPS, 3, 3))
+
+
+@dataclass(frozen=True)
+class ObjectMassProperties:
+    """Object mass and displaced volume (``object_mass_properties.csv``, assumed).
+
+    Complements Table 8, whose negative buoyancy it must reproduce.
+
+    Attributes
+    ----------
+    mass : float
+        Mass in air, kg.
+    volume : float
+        Displaced volume, m^3.
+    added_mass_factor : float
+        Scale factor on the added mass derived from the envelope geometry.
+    """
+
+    mass: float
+    volume: float
+    added_mass_factor: float
+
+    def weight_in_water(self, rho_w: float, g: float) -> float:
+        """Weight minus buoyancy, N (positive: the object sinks).
+
+        Parameters
+        ----------
+        rho_w : float
+            Water density, kg/m^3.
+        g : float
+            Gravitational acceleration, m/s^2.
+
+        Returns
+        -------
+        float
+        """
+        return (self.mass - rho_w * self.volume) * g
+
+
+@dataclass(frozen=True, eq=False)
+class Thrusters:
+    """Thruster layout of the vehicle (``thrusters.csv``, assumed).
+
+    The paper maps the vehicle generalised forces to thrusts through a matrix H,
+    ``tau = H S`` (Section 3.2), without giving the layout; the layout here is
+    assumed and H is derived from it.
+
+    Attributes
+    ----------
+    position : numpy.ndarray, shape (8, 3)
+        Thruster positions in the vehicle body frame, m.
+    direction : numpy.ndarray, shape (8, 3)
+        Unit thrust directions (for positive thrust) in the body frame.
+    max_thrust : numpy.ndarray, shape (8,)
+        Thrust saturation, N (``|S_k| <= max_thrust[k]``).
+    time_constant : numpy.ndarray, shape (8,)
+        First-order thrust time constants, s.
+    """
+
+    position: np.ndarray
+    direction: np.ndarray
+    max_thrust: np.ndarray
+    time_constant: np.ndarray
+
+    @property
+    def count(self) -> int:
+        """Number of thrusters."""
+        return int(self.position.shape[0])
+
+    @property
+    def H(self) -> np.ndarray:
+        """Thruster configuration matrix, shape (6, n), ``tau = H @ S``.
+
+        Column k is ``[d_k; r_k x d_k]``: the force and the moment about the body
+        frame origin (hull box centre) of a unit thrust of thruster k.
+        """
+        moments = np.cross(self.position, self.direction)
+        return _ro(np.vstack([self.direction.T, moments.T]), (6, self.count))
+
+    @property
+    def H_rank(self) -> int:
+        """Numerical rank of :attr:`H` (6 means every body DOF is actuated)."""
+        return int(np.linalg.matrix_rank(self.H))
+
+
+@dataclass(frozen=True)
+class Hydrodynamics:
+    """Drag and linear damping primaries (``hydrodynamics.csv``, assumed/literature).
+
+    The paper took its coefficients from CFD look-up tables (Section 3.1) and,
+    for the object, from the literature with high drag (Table 8 discussion);
+    these primaries stand in for them. Added mass is derived from geometry.
+
+    Attributes
+    ----------
+    vehicle_Cd_x, vehicle_Cd_y, vehicle_Cd_z : float
+        Quadratic drag coefficients of the vehicle box along body x, y, z.
+    vehicle_Cd_rot : float
+        Rotational quadratic drag coefficient of the vehicle box.
+    link_Cd_cross : float
+        Drag coefficient of a link cylinder in crossflow.
+    link_Cd_axial : float
+        Drag coefficient of a link cylinder end-on.
+    object_Cd_x, object_Cd_y, object_Cd_z : float
+        Quadratic drag coefficients of the object box along object x, y, z.
+    linear_damping_time_constant : float
+        Time constant (m + m_A) / d_lin of the linear damping on every axis, s.
+    """
+
+    vehicle_Cd_x: float
+    vehicle_Cd_y: float
+    vehicle_Cd_z: float
+    vehicle_Cd_rot: float
+    link_Cd_cross: float
+    link_Cd_axial: float
+    object_Cd_x: float
+    object_Cd_y: float
+    object_Cd_z: float
+    linear_damping_time_constant: float
+
+    @property
+    def vehicle_Cd(self) -> np.ndarray:
+        """``[vehicle_Cd_x, vehicle_Cd_y, vehicle_Cd_z]``, shape (3,)."""
+        return _ro([self.vehicle_Cd_x, self.vehicle_Cd_y, self.vehicle_Cd_z], (3,))
+
+    @property
+    def object_Cd(self) -> np.ndarray:
+        """``[object_Cd_x, object_Cd_y, object_Cd_z]``, shape (3,)."""
+        return _ro([self.object_Cd_x, self.object_Cd_y, self.object_Cd_z], (3,))
+
+
+@dataclass(frozen=True)
+class HydroOverride:
+    """One row of the optional ``hydro_overrides.csv`` (stands in for the paper's CFD tables).
+
+    A None field keeps the value the model derives. Values are SI for the given
+    dof: kg or kg m^2 (added mass), N s/m or N m s/rad (linear damping),
+    N s^2/m^2 or N m s^2/rad^2 (quadratic damping).
+
+    Attributes
+    ----------
+    body : str
+        One of :data:`OVERRIDE_BODIES`.
+    dof : str
+        One of :data:`OVERRIDE_DOFS`.
+    added_mass, linear_damping, quadratic_damping : float or None
+        Replacement diagonal coefficients, >= 0.
+    unit_note : str
+        Free text on the units.
+    source : str
+        Where the numbers come from.
+    """
+
+    body: str
+    dof: str
+    added_mass: float | None
+    linear_damping: float | None
+    quadratic_damping: float | None
+    unit_note: str = ""
+    source: str = ""
+
+
+@dataclass(frozen=True, eq=False)
+class Parameters:
+    """All parameter tables of the study (paper Tables 1, 2, 3, 5, 6, 7, 8 and assumptions).
+
+    Build it with :func:`load_parameters`.
+
+    Attributes
+    ----------
+    vehicle_vehicle : VehicleVehiclePotential
+        Table 1.
+    vehicle_object : VehicleObjectPotential
+        Table 2.
+    vehicle_environment : VehicleEnvironmentPotential
+        Table 3.
+    vehicle : VehicleCharacteristics
+        Table 5.
+    dh : DHParameters
+        Tables 6 and 7.
+    arm : ArmCharacteristics
+        Table 7.
+    object : ObjectCharacteristics
+        Table 8.
+    environment : Environment
+    vehicle_mass : VehicleMassProperties
+    link_mass : LinkMassProperties
+    arm_mounting : ArmMounting
+    grasps : Grasps
+    object_mass : ObjectMassProperties
+    thrusters : Thrusters
+    hydrodynamics : Hydrodynamics
+    hydro_overrides : tuple of HydroOverride
+        Empty when ``hydro_overrides.csv`` is absent or header-only.
+    folder : pathlib.Path
+        Folder the tables were read from.
+    files : tuple of str
+        Names of the files read, sorted.
+    """
+
+    vehicle_vehicle: VehicleVehiclePotential
+    vehicle_object: VehicleObjectPotential
+    vehicle_environment: VehicleEnvironmentPotential
+    vehicle: VehicleCharacteristics
+    dh: DHParameters
+    arm: ArmCharacteristics
+    object: ObjectCharacteristics
+    environment: Environment
+    vehicle_mass: VehicleMassProperties
+    link_mass: LinkMassProperties
+    arm_mounting: ArmMounting
+    grasps: Grasps
+    object_mass: ObjectMassProperties
+    thrusters: Thrusters
+    hydrodynamics: Hydrodynamics
+    hydro_overrides: tuple[HydroOverride, ...]
+    folder: Path
+    files: tuple[str, ...]
+    _digest: str = field(repr=False)
+
+    def digest(self) -> str:
+        """SHA-256 of the raw bytes of every file read, for provenance.
+
+        Files are taken in name order; each contributes its name, its length and
+        its bytes (so that moving bytes between files changes the digest).
+
+        Returns
+        -------
+        str
+            64 hexadecimal digits.
+        """
+        return self._digest
+
+
+# --------------------------------------------------------------------------- reading
+class _Collector:
+    """Accumulates problems so that a whole load reports all of them."""
+
+    def __init__(self):
+        self.errors: list[ParameterError] = []
+
+    def add(self, file, row, message, symbol=None):
+        self.errors.append(ParameterError(file, row, message, symbol=symbol))
+
+    def raise_if_any(self):
+        if self.errors:
+            first, *rest = self.errors
+            raise ParameterError(first.file, first.row, first.message,
+                                 symbol=first.symbol, others=rest)
+
+
+def _decode(path: Path, raw: bytes, errs: _Collector) -> list[list[str]] | None:
+    """Split CSV bytes into non-blank records (header first); None if unreadable."""
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        errs.add(path, None, f"not UTF-8 text ({exc})")
+        return None
+    try:
+        records = list(csv.reader(io.StringIO(text, newline=""), strict=True))
+    except csv.Error as exc:
+        errs.add(path, None, f"malformed CSV ({exc})")
+        return None
+    records = [r for r in records if any(cell.strip() for cell in r)]  # drop blank lines
+    if not records:
+        errs.add(path, None, "empty file: expected a header line")
+        return None
+    return records
+
+
+def _check_header(path: Path, header: list[str], expected: tuple[str, ...],
+                  errs: _Collector) -> bool:
+    missing = [c for c in expected if c not in header]
+    extra = [c for c in header if c not in expected]
+    repeated = sorted({c for c in header if header.count(c) > 1})
+    if missing or extra or repeated:
+        parts = []
+        if missing:
+            parts.append(f"missing column(s) {missing}")
+        if extra:
+            parts.append(f"unexpected column(s) {extra}")
+        if repeated:
+            parts.append(f"repeated column(s) {repeated}")
+        errs.add(path, 0, "header: " + "; ".join(parts)
+                 + f"; expected exactly the columns {','.join(expected)}")
+        return False
+    return True
+
+
+def _read_rows(path: Path, raw: bytes, expected: tuple[str, ...],
+               errs: _Collector) -> list[tuple[int, dict[str, str]]] | None:
+    """Return (1-based data row number, stripped cells by column) pairs.
+
+    None if the file cannot be used at all (unreadable, bad header).
+    """
+    records = _decode(path, raw, errs)
+    if records is None:
+        return None
+    header = [h.strip() for h in records[0]]
+    if not _check_header(path, header, expected, errs):
+        return None
+    out = []
+    for n, record in enumerate(records[1:], start=1):
+        if len(record) != len(header):
+            errs.add(path, n, f"has {len(record)} field(s), expected {len(header)} "
+                     f"({','.join(expected)}); quote fields that contain commas")
+            continue
+        out.append((n, {k: cell.strip() for k, cell in zip(header, record)}))
+    return out
+
+
+_NUMBER_RE = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def _parse_number(text: str) -> tuple[float | None, str | None]:
+    """Parse a decimal number; return (value, None) or (None, reason)."""
+    if text == "":
+        return None, "empty value: expected a number"
+    try:
+        value = float(text)
+    except ValueError:
+        return None, f"value {text!r} is not a number"
+    if math.isnan(value):
+        return None, f"value {text!r} is NaN: expected a finite number"
+    if math.isinf(value):
+        return None, f"value {text!r} is infinite: expected a finite number"
+    if not _NUMBER_RE.fullmatch(text):
+        return None, f"value {text!r} is not a plain decimal number (e.g. 0.5, -2, 1e-3)"
+    return value, None
+
+
+def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
+                ) -> tuple[dict[str, float], dict[str, int]]:
+    """Validate one symbol table; return the valid values (angles in rad) and row numbers.
+
+    Problems are collected in ``errs``; the values returned are those of the rows
+    that passed every row check (so that cross-checks can still run on them).
+    """
+    values: dict[str, float] = {}
+    row_of: dict[str, int] = {}
+    rows = _read_rows(path, raw, HEADER, errs)
+    if rows is None:
+        return values, row_of
+    for n, cells in rows:
+        sym = cells["symbol"]
+        if sym == "":
+            errs.add(path, n, "empty symbol")
+            continue
+        spec = schema.symbols.get(sym)
+        if spec is None:
+            errs.add(path, n, f"unknown symbol; expected one of {sorted(schema.symbols)}", sym)
+            continue
+        if sym in row_of:
+            errs.add(path, n, f"duplicate symbol, already defined in row {row_of[sym]}", sym)
+            continue
+        row_of[sym] = n
+        bad = False
+        if cells["unit"] != spec.unit:
+            errs.add(path, n, f"unit {cells['unit']!r}, expected {spec.unit!r}", sym)
+            bad = True
+        source = cells["source"]
+        if source == "":
+            errs.add(path, n, "empty source: say where the value comes from "
+                     "('paper Table n', 'assumed: <reason>' or a reference)", sym)
+            bad = True
+        elif schema.paper_table is not None:
+            want = f"paper Table {schema.paper_table}"
+            if not source.startswith(want):
+                errs.add(path, n, f"source {source!r} must start with {want!r}", sym)
+                bad = True
+        elif source.lower().startswith("paper"):
+            errs.add(path, n, f"source {source!r}: this table is not in the paper; "
+                     "write 'assumed: <reason>' or a literature reference", sym)
+            bad = True
+        value, reason = _parse_number(cells["value"])
+        if reason is not None:
+            errs.add(path, n, reason, sym)
+            continue
+        rule = _RULES[spec.rule]
+        if not rule.check(value):
+            errs.add(path, n, f"value {cells['value']} {spec.unit} out of range: expected "
+                     f"{rule.text}", sym)
+            continue
+        if not bad:
+            values[sym] = value * math.pi if spec.unit == "pi rad" else value
+    for sym in schema.symbols:
+        if sym not in row_of:
+            errs.add(path, sym, f"missing required symbol (unit {schema.symbols[sym].unit!r})")
+    return values, row_of
+
+
+def _parse_optional_nonneg(text: str) -> tuple[float | None, str | None]:
+    if text == "":
+        return None, None
+    value, reason = _parse_number(text)
+    if reason is None and value < 0:
+        reason = f"value {text} out of range: expected a number >= 0"
+    return value, reason
+
+
+def _read_overrides(path: Path, raw: bytes, errs: _Collector) -> tuple[HydroOverride, ...] | None:
+    rows = _read_rows(path, raw, OVERRIDE_HEADER, errs)
+    if rows is None:
+        return None
+    n_before = len(errs.errors)
+    seen: dict[tuple[str, str], int] = {}
+    records = []
+    for n, cells in rows:
+        body, dof = cells["body"], cells["dof"]
+        label = f"{body}/{dof}"
+        bad = False
+        if body not in OVERRIDE_BODIES:
+            errs.add(path, n, f"body {body!r}, expected one of {list(OVERRIDE_BODIES)}", label)
+            bad = True
+        if dof not in OVERRIDE_DOFS:
+            errs.add(path, n, f"dof {dof!r}, expected one of {list(OVERRIDE_DOFS)}", label)
+            bad = True
+        if (body, dof) in seen:
+            errs.add(path, n, f"duplicate body/dof, already given in row {seen[(body, dof)]}", label)
+            bad = True
+        seen.setdefault((body, dof), n)
+        nums = {}
+        for col in ("added_mass", "linear_damping", "quadratic_damping"):
+            value, reason = _parse_optional_nonneg(cells[col])
+            if reason is not None:
+                errs.add(path, n, f"{col}: {reason}", label)
+                bad = True
+            nums[col] = value
+        if not bad and all(v is None for v in nums.values()):
+            errs.add(path, n, "overrides nothing: give at least one of added_mass, "
+                     "linear_damping, quadratic_damping", label)
+            bad = True
+        if cells["source"] == "":
+            errs.add(path, n, "empty source: say where the numbers come from", label)
+            bad = True
+        if not bad:
+            records.append(HydroOverride(body, dof, nums["added_mass"], nums["linear_damping"],
+                                         nums["quadratic_damping"], cells["unit_note"],
+                                         cells["source"]))
+    if len(errs.errors) > n_before:
+        return None
+    return tuple(records)
+
+
+# --------------------------------------------------------------------------- cross-checks
+def _cross_check(v: dict[str, dict[str, float]], rows: dict[str, dict[str, int]],
+                 paths: dict[str, Path], errs: _Collector) -> dict[str, np.ndarray]:
+    """Check relations within and between tables; return derived arrays.
+
+    Each check runs as soon as the symbols it needs passed their row checks, so a
+    faulty row elsewhere does not hide it.
+    """
+    derived: dict[str, np.ndarray] = {}
+
+    def ok(*tables):
+        return all(set(SCHEMA[t].symbols) <= set(v[t]) for t in tables)
+
+    def has(table, *symbols):
+        return all(s in v[table] for s in symbols)
+
+    if has("vehicle_vehicle", "R", "R2"):
+        t = v["vehicle_vehicle"]
+        if abs(t["R2"] - 2.0 * t["R"]) > R2_TOLERANCE * max(1.0, abs(2.0 * t["R"])):
+            errs.add(paths["vehicle_vehicle"], rows["vehicle_vehicle"]["R2"],
+                     f"R2 = {t['R2']!r} m must equal 2*R = {2.0 * t['R']!r} m (Table 1 prints "
+                     f"it as \"2R\"), to within a relative {R2_TOLERANCE:g}", "R2")
+
+    if has("vehicle_object", "WS_min", "WS_max"):
+        t = v["vehicle_object"]
+        if not t["WS_min"] < t["WS_max"]:
+            errs.add(paths["vehicle_object"], rows["vehicle_object"]["WS_min"],
+                     f"WS_min = {t['WS_min']!r} m must be smaller than WS_max = "
+                     f"{t['WS_max']!r} m", "WS_min")
+
+    if ok("vehicle", "vehicle_mass"):
+        half = 0.5 * np.array([v["vehicle"][k] for k in ("length", "breadth", "height")])
+        for point in ("r_G", "r_B"):
+            r = np.array([v["vehicle_mass"][f"{point}_{c}"] for c in "xyz"])
+            if np.any(np.abs(r) > half + GEOMETRY_TOLERANCE):
+                errs.add(paths["vehicle_mass"], rows["vehicle_mass"][f"{point}_x"],
+                         f"{point} = {r.tolist()} m lies outside the hull box of "
+                         f"{paths['vehicle'].name} (half sizes {half.tolist()} m)", point)
+
+    if ok("object", "grasps"):
+        half = 0.5 * np.array([v["object"][k] for k in ("length", "breadth", "height")])
+        for k in range(1, N_GRASPS + 1):
+            r = np.array([v["grasps"][f"g{k}_{c}"] for c in "xyz"])
+            if np.any(np.abs(r) > half + GEOMETRY_TOLERANCE):
+                errs.add(paths["grasps"], rows["grasps"][f"g{k}_x"],
+                         f"grasp {k} at {r.tolist()} m lies outside the object envelope of "
+                         f"{paths['object'].name} (half sizes {half.tolist()} m)", f"g{k}")
+
+    if ok("object", "object_mass") and has("environment", "rho_w"):
+        obj, om, env = v["object"], v["object_mass"], v["environment"]
+        envelope = obj["length"] * obj["breadth"] * obj["height"]
+        if om["volume"] > envelope * (1.0 + 1e-12):
+            errs.add(paths["object_mass"], rows["object_mass"]["volume"],
+                     f"displaced volume {om['volume']!r} m^3 exceeds the object envelope "
+                     f"length*breadth*height = {envelope!r} m^3 of {paths['object'].name}",
+                     "volume")
+        net = env["rho_w"] * om["volume"] - om["mass"]  # buoyancy - weight, in kg
+        actual = 0 if abs(net) <= 1e-9 * om["mass"] else int(math.copysign(1, net))
+        if actual != int(obj["buoyancy_sign"]):
+            words = {-1: "negatively buoyant (sinks)", 0: "neutrally buoyant",
+                     1: "positively buoyant (floats)"}
+            errs.add(paths["object_mass"], rows["object_mass"]["mass"],
+                     f"mass {om['mass']!r} kg and volume {om['volume']!r} m^3 with rho_w = "
+                     f"{env['rho_w']!r} kg/m^3 make the object {words[actual]}, but "
+                     f"{paths['object'].name} buoyancy_sign = {int(obj['buoyancy_sign'])} "
+                     f"requires it {words[int(obj['buoyancy_sign'])]}: mass must be "
+                     f"{'>' if obj['buoyancy_sign'] < 0 else '<' if obj['buoyancy_sign'] > 0 else '='}"
+                     f" rho_w*volume = {env['rho_w'] * om['volume']!r} kg", "mass")
+
+    t = v["thrusters"]
+    dirs = np.full((N_THRUSTERS, 3), np.nan)
+    for k in range(1, N_THRUSTERS + 1):
+        names = [f"T{k}_d{c}" for c in "xyz"]
+        if not has("thrusters", *names):
+            continue
+        d = np.array([t[n] for n in names])
+        norm = float(np.linalg.norm(d))
+        if not norm > 1e-12:
+            errs.add(paths["thrusters"], rows["thrusters"][names[0]],
+                     f"thruster {k} direction {d.tolist()} is a zero vector: expected a "
+                     "non-zero direction", names[0])
+            continue
+        dirs[k - 1] = d / norm
+    positions = [f"T{k}_{c}" for k in range(1, N_THRUSTERS + 1) for c in "xyz"]
+    if not np.isnan(dirs).any() and has("thrusters", *positions) and has("vehicle", "dof"):
+        derived["thruster_direction"] = dirs
+        pos = np.array([t[n] for n in positions]).reshape(N_THRUSTERS, 3)
+        rank = int(np.linalg.matrix_rank(np.vstack([dirs.T, np.cross(pos, dirs).T])))
+        dof = int(v["vehicle"]["dof"])
+        if rank != dof:
+            errs.add(paths["thrusters"], None,
+                     f"thruster configuration matrix H (columns [d; r x d]) has rank "
+                     f"{rank}: expected {dof} (vehicle dof of {paths['vehicle'].name}) so "
+                     "that every body DOF can be actuated")
+    return derived
+
+
+# --------------------------------------------------------------------------- assembly
+def _vec(t: Mapping[str, float], names: Iterable[str]) -> np.ndarray:
+    names = list(names)
+    return _ro([t[n] for n in names], (len(names),))
+
+
+def _assemble(v: dict[str, dict[str, float]], derived: dict[str, np.ndarray]) -> dict[str, object]:
+    t = v["dh"]
+    arm = v["arm"]
+    d_full = [arm["d_1"], t["d_2"], arm["d_3"], t["d_4"], arm["d_5"], t["d_6"], arm["d_7"]]
+    idx = range(1, N_JOINTS + 1)
+    g = v["grasps"]
+    th = v["thrusters"]
+    tk = range(1, N_THRUSTERS + 1)
+    return {
+        "vehicle_vehicle": VehicleVehiclePotential(**v["vehicle_vehicle"]),
+        "vehicle_object": VehicleObjectPotential(**v["vehicle_object"]),
+        "vehicle_environment": VehicleEnvironmentPotential(**v["vehicle_environment"]),
+        "vehicle": VehicleCharacteristics(
+            dof=int(v["vehicle"]["dof"]), length=v["vehicle"]["length"],
+            breadth=v["vehicle"]["breadth"], height=v["vehicle"]["height"],
+            mass=v["vehicle"]["mass"]),
+        "dh": DHParameters(
+            a=_vec(t, (f"a_{i}" for i in idx)),
+            alpha=_vec(t, (f"alpha_{i}" for i in idx)),
+            d=_ro(d_full, (N_JOINTS,)),
+            theta_offset=_vec(t, (f"theta_offset_{i}" for i in idx))),
+        "arm": ArmCharacteristics(**arm),
+        "object": ObjectCharacteristics(
+            length=v["object"]["length"], breadth=v["object"]["breadth"],
+            height=v["object"]["height"], buoyancy_sign=int(v["object"]["buoyancy_sign"])),
+        "environment": Environment(
+            rho_w=v["environment"]["rho_w"], g=v["environment"]["g"],
+            current=_vec(v["environment"], (f"current_{c}" for c in "xyz"))),
+        "vehicle_mass": VehicleMassProperties(
+            r_G=_vec(v["vehicle_mass"], (f"r_G_{c}" for c in "xyz")),
+            r_B=_vec(v["vehicle_mass"], (f"r_B_{c}" for c in "xyz")),
+            trim_ratio=v["vehicle_mass"]["trim_ratio"]),
+        "link_mass": LinkMassProperties(**v["link_mass"]),
+        "arm_mounting": ArmMounting(
+            base_position=_vec(v["arm_mounting"], (f"base_{c}" for c in "xyz")),
+            base_rpy=_vec(v["arm_mounting"], ("base_roll", "base_pitch", "base_yaw"))),
+        "grasps": Grasps(
+            position=_ro([[g[f"g{k}_{c}"] for c in "xyz"] for k in range(1, N_GRASPS + 1)],
+                         (N_GRASPS, 3)),
+            rpy=_ro([[g[f"g{k}_{a}"] for a in ("roll", "pitch", "yaw")]
+                     for k in range(1, N_GRASPS + 1)], (N_GRASPS, 3))),
+        "object_mass": ObjectMassProperties(**v["object_mass"]),
+        "thrusters": Thrusters(
+            position=_ro([[th[f"T{k}_{c}"] for c in "xyz"] for k in tk], (N_THRUSTERS, 3)),
+            direction=_ro(derived["thruster_direction"], (N_THRUSTERS, 3)),
+            max_thrust=_vec(th, (f"T{k}_max" for k in tk)),
+            time_constant=_vec(th, (f"T{k}_tau" for k in tk))),
+        "hydrodynamics": Hydrodynamics(**v["hydrodynamics"]),
+    }
+
+
+def _digest(raw: Mapping[str, bytes]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(raw):
+        data = raw[name]
+        h.update(name.encode("utf-8") + b"\0" + str(len(data)).encode("ascii") + b"\0")
+        h.update(data)
+    return h.hexdigest()
+
+
+def _resolve(folder: str | os.PathLike) -> Path:
+    path = Path(folder)
+    if path.is_absolute():
+        return path
+    if path == Path(PARAMS_DIR.name):
+        return PARAMS_DIR
+    return PROJ_ROOT / path
+
+
+def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
+    """Read and validate every parameter table.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike, default "params"
+        Folder holding the tables; a relative path is taken relative to the
+        project root (``study.paths.PROJ_ROOT``), not to the working directory.
+
+    Returns
+    -------
+    Parameters
+        Frozen object with one frozen dataclass per table; arrays are read-only.
+
+    Raises
+    ------
+    ParameterError
+        If a file is missing or unreadable, a header column is missing, a symbol
+        is missing, unknown or repeated, a value is not a finite number, out of
+        range or has the wrong unit, or a cross-check fails (R2 == 2R, WS_min <
+        WS_max, object buoyancy matching Table 8, points inside their boxes,
+        thruster directions non-zero, rank of H equal to the vehicle dof). All
+        files are checked before raising; the error lists every problem found.
+    """
+    root = _resolve(folder)
+    errs = _Collector()
+    raw: dict[str, bytes] = {}
+    values: dict[str, dict[str, float]] = {}
+    rows: dict[str, dict[str, int]] = {}
+    paths: dict[str, Path] = {}
+    for name, schema in SCHEMA.items():
+        path = root / schema.file
+        paths[name] = path
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            errs.add(path, None, "missing file: expected a table with header "
+                     f"{','.join(HEADER)} and symbols {list(schema.symbols)}")
+            values[name], rows[name] = {}, {}
+            continue
+        except OSError as exc:
+            errs.add(path, None, f"cannot read file ({exc})")
+            values[name], rows[name] = {}, {}
+            continue
+        raw[schema.file] = data
+        values[name], rows[name] = _read_table(path, data, schema, errs)
+
+    overrides: tuple[HydroOverride, ...] | None = ()
+    opath = root / OVERRIDE_FILE
+    if opath.is_file():
+        data = opath.read_bytes()
+        raw[OVERRIDE_FILE] = data
+        overrides = _read_overrides(opath, data, errs)
+
+    derived = _cross_check(values, rows, paths, errs)
+    errs.raise_if_any()
+
+    tables = _assemble(values, derived)  # every table complete: no problem was found
+    return Parameters(**tables, hydro_overrides=overrides, folder=root,
+                      files=tuple(sorted(raw)), _digest=_digest(raw))
