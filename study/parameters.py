@@ -271,8 +271,17 @@ def _build_schema() -> dict[str, _TableSchema]:
         "hydrodynamics": _TableSchema("hydrodynamics.csv", None, {
             **_xyz("vehicle_Cd_", "1", "nonneg"), "vehicle_Cd_rot": _s("1", "nonneg"),
             "link_Cd_cross": _s("1", "nonneg"), "link_Cd_axial": _s("1", "nonneg"),
-            **_xyz("object_Cd_", "1", "nonneg"),
+            **_xyz("object_Cd_", "1", "nonneg"), "object_Cd_rot": _s("1", "nonneg"),
             "linear_damping_time_constant": _s("s", "pos"),
+        }),
+        "joint_servo": _TableSchema("joint_servo.csv", None, {
+            "stiffness": _s("N m/rad", "pos"), "damping": _s("N m s/rad", "nonneg"),
+        }),
+        "initial": _TableSchema("initial_configuration.csv", None, {
+            "ws_margin": _s("m", "nonneg"), "separation_margin": _s("1", "nonneg"),
+        }),
+        "simulation": _TableSchema("simulation.csv", None, {
+            "step": _s("s", "pos"), "spectral_radius": _s("1", "nonneg"),
         }),
     }
 
@@ -689,6 +698,8 @@ class Hydrodynamics:
         Drag coefficient of a link cylinder end-on.
     object_Cd_x, object_Cd_y, object_Cd_z : float
         Quadratic drag coefficients of the object box along object x, y, z.
+    object_Cd_rot : float
+        Rotational quadratic drag coefficient of the object box.
     linear_damping_time_constant : float
         Time constant (m + m_A) / d_lin of the linear damping on every axis, s.
     """
@@ -702,6 +713,7 @@ class Hydrodynamics:
     object_Cd_x: float
     object_Cd_y: float
     object_Cd_z: float
+    object_Cd_rot: float
     linear_damping_time_constant: float
 
     @property
@@ -713,6 +725,57 @@ class Hydrodynamics:
     def object_Cd(self) -> np.ndarray:
         """``[object_Cd_x, object_Cd_y, object_Cd_z]``, shape (3,)."""
         return _ro([self.object_Cd_x, self.object_Cd_y, self.object_Cd_z], (3,))
+
+
+@dataclass(frozen=True)
+class JointServo:
+    """Joint servo of every arm joint (``joint_servo.csv``, assumed).
+
+    Each joint is driven by a torsional spring-damper around the reference angle that the arm
+    controller sets each control period (a PD position servo).
+
+    Attributes
+    ----------
+    stiffness : float
+        Proportional gain, N m/rad.
+    damping : float
+        Derivative gain, N m s/rad.
+    """
+
+    stiffness: float
+    damping: float
+
+
+@dataclass(frozen=True)
+class InitialConfiguration:
+    """Margins of the initial inverse-kinematics configuration (``initial_configuration.csv``).
+
+    Attributes
+    ----------
+    ws_margin : float
+        Distance kept inside [WS_min, WS_max] (Table 2) by the end-effector to vehicle distance, m.
+    separation_margin : float
+        Relative margin over d_c (Table 1) of the initial vehicle separation.
+    """
+
+    ws_margin: float
+    separation_margin: float
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Solver settings of the project (``simulation.csv``).
+
+    Attributes
+    ----------
+    step : float
+        Fixed step of the generalized-alpha integrator, s.
+    spectral_radius : float
+        Spectral radius at infinity of generalized-alpha (numerical damping).
+    """
+
+    step: float
+    spectral_radius: float
 
 
 @dataclass(frozen=True)
@@ -776,6 +839,9 @@ class Parameters:
     object_mass : ObjectMassProperties
     thrusters : Thrusters
     hydrodynamics : Hydrodynamics
+    joint_servo : JointServo
+    initial : InitialConfiguration
+    simulation : SimulationSettings
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
     folder : pathlib.Path
@@ -799,6 +865,9 @@ class Parameters:
     object_mass: ObjectMassProperties
     thrusters: Thrusters
     hydrodynamics: Hydrodynamics
+    joint_servo: JointServo
+    initial: InitialConfiguration
+    simulation: SimulationSettings
     hydro_overrides: tuple[HydroOverride, ...]
     folder: Path
     files: tuple[str, ...]
@@ -1179,6 +1248,9 @@ def _assemble(v: dict[str, dict[str, float]], derived: dict[str, np.ndarray]) ->
             max_thrust=_vec(th, (f"T{k}_max" for k in tk)),
             time_constant=_vec(th, (f"T{k}_tau" for k in tk))),
         "hydrodynamics": Hydrodynamics(**v["hydrodynamics"]),
+        "joint_servo": JointServo(**v["joint_servo"]),
+        "initial": InitialConfiguration(**v["initial"]),
+        "simulation": SimulationSettings(**v["simulation"]),
     }
 
 

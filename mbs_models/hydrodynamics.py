@@ -1,0 +1,204 @@
+"""Fluid loads on every rigid body of the model, in Fossen's form (paper eq. 26-27, 30-31).
+
+How the loads enter Exudyn
+--------------------------
+All hydrodynamic bodies share one ``ObjectGenericODE2`` attached to their Euler-parameter
+nodes. Per body it contributes, in the body's generalized coordinates
+``q_t = [v (world), ep_t]``,
+
+* a mass matrix ``L^T M_A L``: the anisotropic added mass ``M_A`` (body frame, about the
+  hydrodynamic centre) mapped through ``L``, the 6x7 map from ``q_t`` to the body-frame twist
+  ``nu = [A^T v + omega x r_h ; omega]`` at the hydrodynamic centre ``r_h`` (``omega = G ep_t``);
+* a damping matrix ``L^T D(nu_r) L`` with ``D = D_lin + D_quad |nu_r|`` (eq. 27, last term);
+* a force vector ``L^T f`` with the remaining, explicit, terms
+  ``f = M_A11 (omega x v_r) - C_A(nu_r) nu_r + D nu_c``.
+
+The first term of ``f`` appears because ``M_A`` acts on the body-frame derivative of the
+relative twist, ``d(nu_r)/dt = L q_tt - [omega x v_r ; 0]``, while Exudyn integrates
+``q_tt``; ``nu_c = [A^T v_c ; 0]`` is the water current (constant in the world frame), so
+``-D (nu - nu_c) = -D L q_t + D nu_c``.
+
+Reading of eq. 27 and 31: the paper writes the rigid-body terms with the current separately
+(``C_RB(nu) nu_c + ...``). For a current that is constant in the world frame this equals
+keeping the rigid-body dynamics in absolute velocity (Exudyn's own rigid-body equations) and
+writing added mass, its Coriolis-centripetal terms and damping in the relative velocity
+``nu_r = nu - nu_c`` (Fossen 2011, sec. 10.3, irrotational constant current); that is what
+is implemented.
+
+Matrices and force are refreshed once per solver step by :meth:`HydroLoads.update` (called
+from the model's pre-step hook): rotation and ``|nu_r|`` are held over one step (10 ms),
+while the damping and added mass themselves act implicitly through the solver. A Python load
+user function per body would be evaluated at every Newton iteration (about 8 per step) and was
+measured 3.5x slower than the bare model (``../shared/notes/exudyn.md``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import exudyn as exu
+from exudyn.itemInterface import ObjectGenericODE2, VObjectGenericODE2
+
+from mbs_models.hydro_coefficients import coriolis_added_mass
+
+
+def euler_parameters_to_rotation(ep: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N,3,3), body to world, from Euler parameters (N,4) = [e0, e1, e2, e3]."""
+    e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
+    A = np.empty((ep.shape[0], 3, 3))
+    A[:, 0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
+    A[:, 0, 1] = 2 * (e1 * e2 - e0 * e3)
+    A[:, 0, 2] = 2 * (e1 * e3 + e0 * e2)
+    A[:, 1, 0] = 2 * (e1 * e2 + e0 * e3)
+    A[:, 1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
+    A[:, 1, 2] = 2 * (e2 * e3 - e0 * e1)
+    A[:, 2, 0] = 2 * (e1 * e3 - e0 * e2)
+    A[:, 2, 1] = 2 * (e2 * e3 + e0 * e1)
+    A[:, 2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
+    return A
+
+
+def local_angular_velocity_matrix(ep: np.ndarray) -> np.ndarray:
+    """Matrices G (N,3,4) with omega_body = G ep_t for Euler parameters (N,4)."""
+    e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
+    G = np.empty((ep.shape[0], 3, 4))
+    G[:, 0] = np.stack([-e1, e0, e3, -e2], axis=1)
+    G[:, 1] = np.stack([-e2, -e3, e0, e1], axis=1)
+    G[:, 2] = np.stack([-e3, e2, -e1, e0], axis=1)
+    return 2.0 * G
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """Skew matrices (N,3,3) of vectors (N,3): skew(r) x = r x x."""
+    S = np.zeros((r.shape[0], 3, 3))
+    S[:, 0, 1], S[:, 0, 2] = -r[:, 2], r[:, 1]
+    S[:, 1, 0], S[:, 1, 2] = r[:, 2], -r[:, 0]
+    S[:, 2, 0], S[:, 2, 1] = -r[:, 1], r[:, 0]
+    return S
+
+
+@dataclass(frozen=True)
+class HydroState:
+    """Kinematics of the hydrodynamic bodies at one instant (all arrays over N bodies).
+
+    Attributes
+    ----------
+    A : (N,3,3) rotation body to world.
+    L : (N,6,7) map from node velocity coordinates to the body-frame twist at the hydrodynamic centre.
+    nu : (N,6) body-frame twist at the hydrodynamic centre [m/s, rad/s].
+    nu_r : (N,6) twist relative to the water [m/s, rad/s].
+    """
+
+    A: np.ndarray
+    L: np.ndarray
+    nu: np.ndarray
+    nu_r: np.ndarray
+
+
+class HydroLoads:
+    """Added mass, its Coriolis-centripetal terms and damping of N rigid bodies in a current.
+
+    Parameters
+    ----------
+    mbs : exudyn MainSystem
+    nodes : sequence of int
+        Euler-parameter rigid-body node numbers (node = body reference point).
+    added_mass, linear_damping, quadratic_damping : array (N,6)
+        Diagonals in the body frame about the hydrodynamic centre [kg, kg m^2; N s/m, N m s;
+        N s^2/m^2, N m s^2].
+    centre_offsets : array (N,3)
+        Hydrodynamic centre (centre of buoyancy) relative to the node, body frame [m].
+    current : array (3,)
+        Water velocity in the world frame [m/s].
+    """
+
+    def __init__(self, mbs, nodes, added_mass, linear_damping, quadratic_damping,
+                 centre_offsets, current):
+        self.nodes = [int(n) for n in nodes]
+        n = len(self.nodes)
+        self.added_mass = self._check(added_mass, (n, 6), "added_mass", nonneg=True)
+        self.linear_damping = self._check(linear_damping, (n, 6), "linear_damping", nonneg=True)
+        self.quadratic_damping = self._check(quadratic_damping, (n, 6), "quadratic_damping", nonneg=True)
+        self.centre_offsets = self._check(centre_offsets, (n, 3), "centre_offsets")
+        self.current = self._check(current, (3,), "current")
+        self._skew_r = _skew(self.centre_offsets)
+        self._ndof = 7 * n
+        blk = np.arange(7)
+        rows = (7 * np.arange(n))[:, None, None] + blk[None, :, None] + 0 * blk[None, None, :]
+        cols = (7 * np.arange(n))[:, None, None] + 0 * blk[None, :, None] + blk[None, None, :]
+        self._rows = rows.ravel().astype(float)
+        self._cols = cols.ravel().astype(float)
+        self._ltg = None
+        self._qref = None
+        self.object_number = mbs.AddObject(ObjectGenericODE2(
+            nodeNumbers=self.nodes,
+            massMatrix=self._container(np.zeros((n, 7, 7))),
+            dampingMatrix=self._container(np.zeros((n, 7, 7))),
+            forceVector=[0.0] * self._ndof,
+            visualization=VObjectGenericODE2(show=False)))
+
+    @staticmethod
+    def _check(x, shape, name, nonneg=False):
+        a = np.array(x, dtype=float)
+        if a.shape != shape:
+            raise ValueError(f"HydroLoads: argument '{name}' must have shape {shape}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"HydroLoads: argument '{name}' contains non-finite values")
+        if nonneg and np.any(a < 0):
+            raise ValueError(f"HydroLoads: argument '{name}' must be >= 0")
+        return a
+
+    def _container(self, blocks: np.ndarray):
+        mc = exu.MatrixContainer()
+        triplets = np.column_stack([self._rows, self._cols, blocks.ravel()])
+        mc.SetWithSparseMatrix(triplets, self._ndof, self._ndof)
+        return mc
+
+    def bind(self, mbs):
+        """Read coordinate indices after ``mbs.Assemble()``; then write the initial matrices."""
+        self._ltg = np.array([mbs.systemData.GetNodeLTGODE2(nd) for nd in self.nodes], dtype=int)
+        self._qref = np.array(mbs.systemData.GetODE2Coordinates(
+            configuration=exu.ConfigurationType.Reference))
+        self.update(mbs)
+
+    def state(self, q: np.ndarray, q_t: np.ndarray) -> HydroState:
+        """Kinematics from the full ODE2 coordinate vectors (total coordinates and velocities)."""
+        qn = q[self._ltg]            # (N,7)
+        vn = q_t[self._ltg]
+        ep = qn[:, 3:7]
+        A = euler_parameters_to_rotation(ep)
+        G = local_angular_velocity_matrix(ep)
+        AT = np.transpose(A, (0, 2, 1))
+        L = np.zeros((len(self.nodes), 6, 7))
+        L[:, :3, :3] = AT
+        L[:, :3, 3:] = -self._skew_r @ G
+        L[:, 3:, 3:] = G
+        nu = np.einsum("nij,nj->ni", L, vn)
+        nu_c = np.zeros_like(nu)
+        nu_c[:, :3] = np.einsum("nij,j->ni", AT, self.current)
+        return HydroState(A=A, L=L, nu=nu, nu_r=nu - nu_c)
+
+    def generalized_terms(self, q: np.ndarray, q_t: np.ndarray):
+        """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks at this state."""
+        s = self.state(q, q_t)
+        nu_r = s.nu_r
+        omega = s.nu[:, 3:]
+        v_r_ref = nu_r[:, :3] - np.cross(omega, self.centre_offsets)
+        d = self.linear_damping + self.quadratic_damping * np.abs(nu_r)
+        f = coriolis_added_mass(self.added_mass, nu_r)
+        f[:, :3] += self.added_mass[:, :3] * np.cross(omega, v_r_ref)
+        f += d * (s.nu - nu_r)          # D nu_c
+        LT = np.transpose(s.L, (0, 2, 1))
+        M = LT @ (self.added_mass[:, :, None] * s.L)
+        D = LT @ (d[:, :, None] * s.L)
+        Q = np.einsum("nij,nj->ni", LT, f)
+        return M, D, Q
+
+    def update(self, mbs):
+        """Refresh mass, damping and force of the generic object (once per solver step)."""
+        q = self._qref + np.asarray(mbs.systemData.GetODE2Coordinates())
+        q_t = np.asarray(mbs.systemData.GetODE2Coordinates_t())
+        M, D, Q = self.generalized_terms(q, q_t)
+        mbs.SetObjectParameter(self.object_number, "massMatrix", self._container(M))
+        mbs.SetObjectParameter(self.object_number, "dampingMatrix", self._container(D))
+        mbs.SetObjectParameter(self.object_number, "forceVector", Q.ravel())

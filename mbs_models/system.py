@@ -1,0 +1,602 @@
+"""The four-I-AUV multibody in redundant coordinates (paper sec. 3.1, Tables 5-8).
+
+Bodies (world frame NED, z down; body frames x forward, z down, SNAME as the paper):
+
+* vehicles: 6-DOF rigid boxes (Table 5), node at the centre of gravity, vehicle frame at the
+  geometric centre of the hull;
+* arms: 7 revolute links per vehicle (Table 6 standard DH, Table 7 lengths, diameter, mass),
+  mounted at the bow in the lower part (``params/arm_mounting.csv``, the d_V^V of eq. 16);
+  link i is rigid with the frame ``T_0^{i-1} Rz(theta_i)``, a cylinder along its z axis
+  from joint i to joint i+1 (links 2, 4, 6 have zero DH length and are joint housings centred
+  on their joint); every joint is a revolute joint plus a torsional servo (spring-damper whose
+  ``offset`` is the DH joint angle reference and whose ``torque`` is a feed-forward torque);
+* the object: a rigid body with the Table 8 envelope;
+* grippers: every end-effector frame welded (6 axes) to its grasp frame on the object.
+
+Loads: weight at each centre of gravity, buoyancy rho g V at each centre of buoyancy
+(constant world forces: all bodies stay submerged), thrust as one body-fixed force and torque
+per vehicle at the vehicle frame origin, hydrodynamics through :mod:`mbs_models.hydrodynamics`.
+
+Initial configuration: per grasp, :func:`mbs_models.arm.solve_grasp_configuration` chooses the
+joint vector and the level vehicle pose that put the end-effector on the grasp frame, keep the
+end-effector to vehicle distance inside [WS_min, WS_max] (Table 2), keep the vehicle outside
+the object and at least d_c (Table 1) from its neighbour, and maximise the manipulability
+(eq. 36). Every constraint then holds at t = 0 to round-off.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import exudyn as exu
+from exudyn.itemInterface import (
+    LoadForceVector, LoadTorqueVector, MarkerBodyPosition, MarkerBodyRigid, ObjectConnectorTorsionalSpringDamper,
+    ObjectJointGeneric, ObjectJointRevoluteZ)
+from exudyn.utilities import InertiaCuboid, InertiaCylinder
+
+from mbs_models import arm as arm_kin
+from mbs_models.hydro_coefficients import HydroCoefficients, box_coefficients, cylinder_coefficients
+from mbs_models.hydrodynamics import HydroLoads
+
+DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+def homogeneous(R=None, p=None) -> np.ndarray:
+    """4x4 homogeneous transform from a rotation matrix and a translation."""
+    T = np.eye(4)
+    if R is not None:
+        T[:3, :3] = R
+    if p is not None:
+        T[:3, 3] = p
+    return T
+
+
+def rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def rpy_to_rotation(rpy) -> np.ndarray:
+    """ZYX convention (Fossen): R = Rz(yaw) Ry(pitch) Rx(roll), body to world."""
+    r, p, y = rpy
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def rotation_to_rpy(R) -> np.ndarray:
+    """Inverse of :func:`rpy_to_rotation` (pitch in [-pi/2, pi/2])."""
+    pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[2, 1], R[2, 2])
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+@dataclass
+class VehicleItems:
+    """Exudyn item numbers of one vehicle."""
+    node: int
+    body: int
+    frame_marker: int          #: rigid marker at the vehicle frame (hull centre)
+    thrust_force_load: int     #: body-fixed force at the vehicle frame [N], set by a controller
+    thrust_torque_load: int    #: body-fixed torque about the vehicle frame origin [N m]
+    cog_offset: np.ndarray     #: centre of gravity in the vehicle frame [m]
+
+
+@dataclass
+class ArmItems:
+    """Exudyn item numbers of one arm (7 links)."""
+    nodes: list
+    bodies: list
+    joints: list               #: ObjectJointRevoluteZ per joint
+    servos: list               #: ObjectConnectorTorsionalSpringDamper per joint ('offset' = DH angle reference)
+    ee_marker: int             #: rigid marker at the end-effector frame (DH frame 7)
+    base_marker: int           #: rigid marker on the vehicle at the arm base frame
+    link_local_frames: list    #: 4x4 pose of DH frame i in link i's body frame
+
+
+@dataclass
+class Model:
+    """The assembled multibody, its item numbers by role, and what built it.
+
+    Attributes
+    ----------
+    SC, mbs : Exudyn system container and main system (assembled).
+    vehicles : list of :class:`VehicleItems`.
+    arms : list of :class:`ArmItems`.
+    object_node, object_body : the carried object.
+    grasp_joints : list of int, the welds (ObjectJointGeneric, 6 locked axes).
+    hydro : :class:`mbs_models.hydrodynamics.HydroLoads` or None.
+    hydro_bodies : list of (role, index) naming each hydrodynamic body in order.
+    initial : list of :class:`mbs_models.arm.GraspSolution`, one per vehicle.
+    dh : the arm's DH table.
+    base_in_vehicle : 4x4 arm base pose in the vehicle frame.
+    """
+    SC: object
+    mbs: object
+    parameters: object
+    vehicles: list
+    arms: list
+    object_node: int
+    object_body: int
+    grasp_joints: list
+    hydro: HydroLoads | None
+    hydro_bodies: list
+    initial: list
+    dh: object
+    base_in_vehicle: np.ndarray
+    T_world_object0: np.ndarray
+    joint_servo_gains: tuple
+    volumes: dict              #: displaced volumes, :func:`displaced_volumes`
+    prestep_callbacks: list = field(default_factory=list)
+
+    def add_prestep(self, fn: Callable[[object, float], None]) -> None:
+        """Register ``fn(mbs, t)``, called once per solver step after the fluid loads update."""
+        self.prestep_callbacks.append(fn)
+
+    def _prestep(self, mbs, t):
+        if self.hydro is not None:
+            self.hydro.update(mbs)
+        for fn in self.prestep_callbacks:
+            fn(mbs, t)
+        return True
+
+    # -- convenient state readers (true state: for the runner, tests and sensor models) ----
+    def vehicle_pose(self, i: int) -> np.ndarray:
+        """4x4 world pose of vehicle i's frame (hull centre)."""
+        v = self.vehicles[i]
+        R = np.array(self.mbs.GetNodeOutput(v.node, exu.OutputVariableType.RotationMatrix)).reshape(3, 3)
+        p = np.array(self.mbs.GetNodeOutput(v.node, exu.OutputVariableType.Position))
+        return homogeneous(R, p - R @ v.cog_offset)
+
+    def body_pose(self, body: int) -> np.ndarray:
+        """4x4 world pose of a rigid body's reference frame."""
+        R = np.array(self.mbs.GetObjectOutputBody(body, exu.OutputVariableType.RotationMatrix, [0, 0, 0])).reshape(3, 3)
+        p = np.array(self.mbs.GetObjectOutputBody(body, exu.OutputVariableType.Position, [0, 0, 0]))
+        return homogeneous(R, p)
+
+    def end_effector_pose(self, i: int) -> np.ndarray:
+        """4x4 world pose of arm i's DH frame 7, from the last link body."""
+        a = self.arms[i]
+        return self.body_pose(a.bodies[-1]) @ a.link_local_frames[-1]
+
+    def joint_angles(self, i: int) -> np.ndarray:
+        """Joint vector q of arm i (DH angle minus the theta offset), from the link bodies."""
+        a = self.arms[i]
+        q = np.empty(7)
+        parent = self.vehicle_pose(i) @ self.base_in_vehicle
+        for k in range(7):
+            Tk = self.body_pose(a.bodies[k])
+            frame_k = Tk @ a.link_local_frames[k]
+            # link frame L_k = T_0^{k-1} Rz(theta_k): its x axis expressed in frame k-1
+            Rrel = parent[:3, :3].T @ (Tk[:3, :3])
+            q[k] = np.arctan2(Rrel[1, 0], Rrel[0, 0]) - self.dh.theta_offset[k]
+            parent = frame_k
+        return (q + np.pi) % (2 * np.pi) - np.pi
+
+    def constraint_violation(self) -> dict:
+        """Largest violation of the revolute joints and of the grasp welds at the current state.
+
+        Returns a dict with ``'joint_position'`` [m], ``'joint_axis'`` [rad] (angle between the
+        joint axes of the two sides), ``'grasp_position'`` [m] and ``'grasp_rotation'`` [rad].
+        """
+        jp = ja = gp = gr = 0.0
+        T_obj = self.body_pose(self.object_body)
+        frames = grasp_frames(self.parameters)
+        for i, a in enumerate(self.arms):
+            parent = self.vehicle_pose(i) @ self.base_in_vehicle
+            for k in range(7):
+                Tk = self.body_pose(a.bodies[k])
+                child = Tk @ homogeneous(p=a.link_local_frames[k][:3, 3] - [0, 0, self.dh.d[k]]
+                                         - np.array([self.dh.a[k], 0, 0]))
+                jp = max(jp, float(np.linalg.norm(child[:3, 3] - parent[:3, 3])))
+                ja = max(ja, float(np.linalg.norm(np.cross(child[:3, 2], parent[:3, 2]))))
+                parent = Tk @ a.link_local_frames[k]
+            T_ee = parent
+            T_g = T_obj @ frames[i]
+            gp = max(gp, float(np.linalg.norm(T_ee[:3, 3] - T_g[:3, 3])))
+            Rerr = T_g[:3, :3].T @ T_ee[:3, :3]
+            # |sin(angle)| from the skew part: exact to round-off for small errors
+            skew = np.array([Rerr[2, 1] - Rerr[1, 2], Rerr[0, 2] - Rerr[2, 0], Rerr[1, 0] - Rerr[0, 1]]) / 2
+            gr = max(gr, float(np.linalg.norm(skew)))
+        return {"joint_position": jp, "joint_axis": ja, "grasp_position": gp, "grasp_rotation": gr}
+
+    def set_joint_references(self, i: int, q_ref, torque=None) -> None:
+        """Set arm i's servo references (joint vector q, rad) and optional feed-forward torques [N m]."""
+        a = self.arms[i]
+        for k in range(7):
+            self.mbs.SetObjectParameter(a.servos[k], "offset", float(q_ref[k] + self.dh.theta_offset[k]))
+            if torque is not None:
+                self.mbs.SetObjectParameter(a.servos[k], "torque", float(torque[k]))
+
+    def set_thrust(self, i: int, force_body, torque_body) -> None:
+        """Apply the thrusters' resultant on vehicle i (vehicle frame, about its origin)."""
+        v = self.vehicles[i]
+        self.mbs.SetLoadParameter(v.thrust_force_load, "loadVector", [float(x) for x in force_body])
+        self.mbs.SetLoadParameter(v.thrust_torque_load, "loadVector", [float(x) for x in torque_body])
+
+    def simulation_settings(self, end_time: float, step: float | None = None):
+        """Solver settings of the project (generalized-alpha, EigenSparse, modified Newton)."""
+        sp = self.parameters.simulation
+        h = float(sp.step if step is None else step)
+        s = exu.SimulationSettings()
+        s.timeIntegration.numberOfSteps = max(1, int(round(end_time / h)))
+        s.timeIntegration.endTime = end_time
+        s.timeIntegration.generalizedAlpha.spectralRadius = float(sp.spectral_radius)
+        s.timeIntegration.newton.useModifiedNewton = True
+        s.timeIntegration.verboseMode = 0
+        s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+        s.solution.file.write = False
+        s.solution.writeInitialValues = False
+        s.parallel.numberOfThreads = 1
+        s.displayComputationTime = False
+        s.displayStatistics = False
+        return s
+
+
+def _servo_gains(parameters):
+    js = parameters.joint_servo
+    return float(js.stiffness), float(js.damping)
+
+
+def hydro_coefficients_for_bodies(parameters, link_lengths) -> dict:
+    """Hydrodynamic coefficients of the vehicle, each link and the object, with overrides applied.
+
+    Returns a dict with keys ``'vehicle'``, ``'link1'``..``'link7'``, ``'object'``.
+    """
+    p = parameters
+    hd = p.hydrodynamics
+    rho = p.environment.rho_w
+    out = {
+        "vehicle": box_coefficients(
+            p.vehicle.length, p.vehicle.breadth, p.vehicle.height, rho,
+            cd=(hd.vehicle_Cd_x, hd.vehicle_Cd_y, hd.vehicle_Cd_z), cd_rot=hd.vehicle_Cd_rot,
+            mass=p.vehicle.mass, linear_time_constant=hd.linear_damping_time_constant),
+        "object": box_coefficients(
+            p.object.length, p.object.breadth, p.object.height, rho,
+            cd=(hd.object_Cd_x, hd.object_Cd_y, hd.object_Cd_z), cd_rot=hd.object_Cd_rot,
+            mass=p.object_mass.mass, linear_time_constant=hd.linear_damping_time_constant,
+            added_mass_factor=p.object_mass.added_mass_factor),
+    }
+    for k, length in enumerate(link_lengths):
+        out[f"link{k + 1}"] = cylinder_coefficients(
+            length, p.arm.d_l, rho, cd_cross=hd.link_Cd_cross, cd_axial=hd.link_Cd_axial,
+            mass=p.arm.m_l, linear_time_constant=hd.linear_damping_time_constant)
+    overrides: dict[str, dict] = {}
+    for rec in p.hydro_overrides:
+        overrides.setdefault(rec.body, {})[DOF_NAMES.index(rec.dof)] = (
+            rec.added_mass, rec.linear_damping, rec.quadratic_damping)
+    for body, mapping in overrides.items():
+        out[body] = out[body].with_overrides(mapping)
+    return out
+
+
+def link_geometry(parameters, dh) -> tuple[np.ndarray, np.ndarray]:
+    """Cylinder length of each link and its centre's offset along the link z axis [m].
+
+    Links with a DH length d_i > 0 span joint i to joint i+1 (centre at d_i/2); links with
+    d_i = 0 (2, 4, 6) are housings of the assumed length ``even_link_length`` centred on their joint.
+    """
+    if np.any(np.abs(dh.a) > 0):
+        raise ValueError("link_geometry: links with a DH offset a_i != 0 are not modelled (Table 6 has a_i = 0)")
+    lengths = np.where(dh.d > 0, dh.d, parameters.link_mass.even_link_length)
+    centres = np.where(dh.d > 0, dh.d / 2.0, 0.0) + parameters.link_mass.link_cg_offset
+    return lengths, centres
+
+
+def grasp_frames(parameters) -> np.ndarray:
+    """Grasp frames (4,4,4) of the end-effector in the object frame (``params/grasps.csv``)."""
+    g = parameters.grasps
+    return np.array([homogeneous(rpy_to_rotation(g.rpy[k]), g.position[k]) for k in range(len(g.position))])
+
+
+def vehicle_half_spaces(parameters, T_world_object, T_obj_grasp):
+    """Half-spaces (n, c) in the world frame, n . p_vehicle >= c, for one grasp.
+
+    The vehicle centre must lie outside the grasped face by the hull's half diagonal in the
+    horizontal plane (so no yaw puts the hull into the object), and beyond the object's mid-plane
+    normal to the face by d_c/2 (so two vehicles on one face are at least d_c apart, Table 1).
+    """
+    p = parameters
+    R = T_world_object[:3, :3]
+    p_g = T_obj_grasp[:3, 3]
+    approach = T_obj_grasp[:3, 2]                 # end-effector z, points into the object
+    n_out = -approach / np.linalg.norm(approach)
+    half_diag = 0.5 * np.hypot(p.vehicle.length, p.vehicle.breadth)
+    tangent = p_g - np.dot(p_g, n_out) * n_out
+    tangent[2] = 0.0
+    hs = []
+    n_w = R @ n_out
+    hs.append((n_w, float(n_w @ (T_world_object[:3, :3] @ p_g + T_world_object[:3, 3])) + half_diag))
+    if np.linalg.norm(tangent) > 1e-9:
+        t_w = R @ (tangent / np.linalg.norm(tangent))
+        hs.append((t_w, float(t_w @ T_world_object[:3, 3]) + 0.5 * p.vehicle_vehicle.d_c * (1.0 + p.initial.separation_margin)))
+    return hs
+
+
+def displaced_volumes(parameters) -> dict:
+    """Displaced volumes [m^3]: each link's cylinder, and the hull's, derived from the trim.
+
+    The hull volume makes the whole I-AUV (vehicle plus arm) have buoyancy/weight equal to
+    ``trim_ratio`` (``params/vehicle_mass_properties.csv``): V_v = trim (m_v + 7 m_l) / rho - sum V_links.
+    """
+    p = parameters
+    dh = arm_kin.DHTable.from_parameters(p)
+    lengths, _ = link_geometry(p, dh)
+    links = np.pi * (p.arm.d_l / 2.0) ** 2 * lengths
+    vehicle = p.vehicle_mass.trim_ratio * (p.vehicle.mass + 7 * p.arm.m_l) / p.environment.rho_w - links.sum()
+    if vehicle <= 0 or vehicle > p.vehicle.length * p.vehicle.breadth * p.vehicle.height:
+        raise ValueError(f"displaced_volumes: derived vehicle displaced volume {vehicle:.4f} m^3 is outside "
+                         "(0, hull box volume]: check trim_ratio and the masses")
+    return {"vehicle": float(vehicle), "links": links, "object": float(p.object_mass.volume)}
+
+
+def add_arm(mbs, parameters, dh, q, T_world_base, base_marker, gravity, servo_gains,
+            add_buoyancy=None, add_hydro=None) -> ArmItems:
+    """Add the 7 links of one arm at joint vector ``q`` on ``base_marker`` (pose ``T_world_base``).
+
+    Link i's body frame is ``T_0^{i-1} Rz(theta_i) Tz(c_i)`` (c_i: centre of the cylinder along
+    the joint axis, :func:`link_geometry`); joint i is a revolute joint about z of frame i-1 plus
+    a torsional servo whose angle is the DH angle theta_i (its ``offset`` is set to theta_i(q)).
+    ``add_buoyancy(body, local_position, volume)`` and ``add_hydro(node, link_index)`` attach loads.
+    """
+    p = parameters
+    lengths, centres = link_geometry(p, dh)
+    r_link = p.arm.d_l / 2.0
+    link_volumes = np.pi * r_link ** 2 * lengths
+    kp, kd = servo_gains
+    Ts = arm_kin.link_transforms(np.asarray(q, float), dh)          # (8,4,4): T_0^0..T_0^7
+    theta = np.asarray(q, float) + dh.theta_offset
+    parent_marker = base_marker
+    nodes, bodies, joints, servos, local_frames = [], [], [], [], []
+    for i in range(7):
+        T_link = T_world_base @ Ts[i] @ homogeneous(rot_z(theta[i]))          # L_i = T_0^{i-1} Rz(theta_i)
+        T_body = T_link @ homogeneous(p=[0, 0, centres[i]])
+        ld = mbs.CreateRigidBody(
+            inertia=InertiaCylinder(p.arm.m_l / link_volumes[i], lengths[i], r_link, axis=2),
+            referencePosition=list(T_body[:3, 3]), referenceRotationMatrix=T_body[:3, :3], gravity=gravity,
+            nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
+        lnode, lbody = ld["nodeNumber"], ld["bodyNumber"]
+        child_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=lbody, localPosition=[0.0, 0.0, -centres[i]]))
+        joints.append(mbs.AddObject(ObjectJointRevoluteZ(
+            markerNumbers=[parent_marker, child_marker], visualization={'show': False})))
+        servos.append(mbs.AddObject(ObjectConnectorTorsionalSpringDamper(
+            markerNumbers=[parent_marker, child_marker], stiffness=kp, damping=kd,
+            offset=float(theta[i]), visualization={'show': False})))
+        # DH frame i in the body frame: Tz(-c) Tz(d) Tx(a) Rx(alpha)
+        local_i = homogeneous(p=[0, 0, dh.d[i] - centres[i]]) @ homogeneous(p=[dh.a[i], 0, 0]) @ \
+            homogeneous(rot_x(dh.alpha[i]))
+        local_frames.append(local_i)
+        if add_buoyancy is not None:
+            add_buoyancy(lbody, [0, 0, 0], link_volumes[i])
+        if add_hydro is not None:
+            add_hydro(lnode, i)
+        nodes.append(lnode)
+        bodies.append(lbody)
+        if i < 6:
+            parent_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=lbody, localHT=local_i))
+    ee_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=bodies[-1], localHT=local_frames[-1]))
+    return ArmItems(nodes, bodies, joints, servos, ee_marker, base_marker, local_frames)
+
+
+@dataclass
+class SingleBody:
+    """One free rigid body of the model's kinds, with its loads (for physics tests and studies)."""
+    SC: object
+    mbs: object
+    parameters: object
+    node: int
+    body: int
+    marker: int                #: rigid marker at the body reference point (centre of gravity)
+    mass: float
+    inertia: np.ndarray        #: 3x3 about the centre of gravity, body frame [kg m^2]
+    volume: float
+    coefficients: HydroCoefficients | None
+    hydro: HydroLoads | None
+
+    def _prestep(self, mbs, t):
+        if self.hydro is not None:
+            self.hydro.update(mbs)
+        return True
+
+    def simulation_settings(self, end_time, step=None):
+        return Model.simulation_settings(self, end_time, step)
+
+
+def build_single_body(parameters, kind: str = "object", volume: float | None = None, hydrodynamics: bool = True,
+                      hydrostatics: bool = True, position=(0.0, 0.0, 0.0), rotation=None, current=None) -> SingleBody:
+    """A single free body with the same inertia, hydrostatics and hydrodynamics as in :func:`build_system`.
+
+    Parameters
+    ----------
+    kind : 'vehicle', 'object' or 'link1'..'link7'.
+    volume : displaced volume [m^3]; default the body's own (vehicle: derived from the trim).
+    rotation : 3x3 initial rotation body to world (default identity).
+    current : (3,) water velocity in the world frame, default ``params/environment.csv``.
+    """
+    p = parameters
+    dh = arm_kin.DHTable.from_parameters(p)
+    lengths, centres = link_geometry(p, dh)
+    coeffs = hydro_coefficients_for_bodies(p, lengths)
+    rho, g = p.environment.rho_w, p.environment.g
+    if kind == "vehicle":
+        sides = [p.vehicle.length, p.vehicle.breadth, p.vehicle.height]
+        mass = p.vehicle.mass
+        inertia = InertiaCuboid(mass / np.prod(sides), sides)
+        own_volume = displaced_volumes(p)["vehicle"]
+        offset = np.asarray(p.vehicle_mass.r_B, float) - np.asarray(p.vehicle_mass.r_G, float)
+    elif kind == "object":
+        sides = [p.object.length, p.object.breadth, p.object.height]
+        mass = p.object_mass.mass
+        inertia = InertiaCuboid(mass / np.prod(sides), sides)
+        own_volume = p.object_mass.volume
+        offset = np.zeros(3)
+    elif kind in [f"link{i}" for i in range(1, 8)]:
+        i = int(kind[4:]) - 1
+        r_link = p.arm.d_l / 2.0
+        own_volume = np.pi * r_link ** 2 * lengths[i]
+        mass = p.arm.m_l
+        inertia = InertiaCylinder(mass / own_volume, lengths[i], r_link, axis=2)
+        offset = np.zeros(3)
+    else:
+        raise ValueError(f"build_single_body: argument 'kind' must be 'vehicle', 'object' or 'link1'..'link7', got {kind!r}")
+    vol = float(own_volume if volume is None else volume)
+    R = np.eye(3) if rotation is None else np.asarray(rotation, float)
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+    d = mbs.CreateRigidBody(inertia=inertia, referencePosition=list(position), referenceRotationMatrix=R,
+                            gravity=[0.0, 0.0, g] if hydrostatics else [0.0, 0.0, 0.0],
+                            nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
+    node, body = d["nodeNumber"], d["bodyNumber"]
+    marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=body, localPosition=[0.0, 0.0, 0.0]))
+    if hydrostatics:
+        mk = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=[float(x) for x in offset]))
+        mbs.AddLoad(LoadForceVector(markerNumber=mk, loadVector=[0.0, 0.0, -rho * g * vol], bodyFixed=False))
+    coef = coeffs[kind if kind.startswith("link") else kind]
+    hydro = None
+    if hydrodynamics:
+        hydro = HydroLoads(mbs, [node], [coef.added_mass], [coef.linear_damping], [coef.quadratic_damping],
+                           [offset], p.environment.current if current is None else current)
+    sb = SingleBody(SC, mbs, p, node, body, marker, mass, np.array(inertia.Inertia()), vol, coef, hydro)
+    mbs.SetPreStepUserFunction(sb._prestep)
+    mbs.Assemble()
+    if hydro is not None:
+        hydro.bind(mbs)
+    return sb
+
+
+def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hydrostatics: bool = True,
+                 object_position=(0.0, 0.0, 0.0), object_yaw: float = 0.0) -> Model:
+    """Build and assemble the Exudyn model of ``n_vehicles`` I-AUVs carrying the object.
+
+    Parameters
+    ----------
+    parameters : study.parameters.Parameters
+        Validated parameter tables (``study.load_parameters()``).
+    n_vehicles : int
+        1 to 4; vehicle k grips grasp k of ``params/grasps.csv``.
+    hydrodynamics : bool
+        False turns added mass, Coriolis-centripetal added-mass terms and damping off.
+    hydrostatics : bool
+        False turns weight and buoyancy off (free-floating physics tests).
+    object_position : (3,) world position of the object centre [m] (NED).
+    object_yaw : float, object heading [rad].
+
+    Returns
+    -------
+    Model
+    """
+    p = parameters
+    frames = grasp_frames(p)
+    if not (isinstance(n_vehicles, (int, np.integer)) and 1 <= n_vehicles <= len(frames)):
+        raise ValueError(f"build_system: argument 'n_vehicles' must be an integer in 1..{len(frames)}, got {n_vehicles!r}")
+    obj_pos = np.asarray(object_position, dtype=float)
+    if obj_pos.shape != (3,) or not np.all(np.isfinite(obj_pos)):
+        raise ValueError(f"build_system: argument 'object_position' must be 3 finite numbers, got {object_position!r}")
+    if not np.isfinite(object_yaw):
+        raise ValueError("build_system: argument 'object_yaw' must be finite")
+
+    g = p.environment.g
+    rho = p.environment.rho_w
+    gravity = [0.0, 0.0, g] if hydrostatics else [0.0, 0.0, 0.0]
+    dh = arm_kin.DHTable.from_parameters(p)
+    base_in_vehicle = homogeneous(rpy_to_rotation(p.arm_mounting.base_rpy), p.arm_mounting.base_position)
+    T_wo = homogeneous(rot_z(object_yaw), obj_pos)
+    lengths, centres = link_geometry(p, dh)
+    volumes = displaced_volumes(p)
+    vehicle_volume = volumes["vehicle"]
+    coeffs = hydro_coefficients_for_bodies(p, lengths)
+    kp, kd = _servo_gains(p)
+
+    SC = exu.SystemContainer()
+    mbs = SC.AddSystem()
+
+    solutions = []
+    for k in range(n_vehicles):
+        T_wg = T_wo @ frames[k]
+        sol = arm_kin.solve_grasp_configuration(
+            T_wg, base_in_vehicle, dh, p.vehicle_object.WS_min, p.vehicle_object.WS_max,
+            half_spaces=vehicle_half_spaces(p, T_wo, frames[k]), margin=p.initial.ws_margin)
+        solutions.append(sol)
+
+    hydro_nodes, hydro_sets, hydro_offsets, hydro_names = [], [], [], []
+
+    def add_hydro(node, coef: HydroCoefficients, offset, name):
+        hydro_nodes.append(node)
+        hydro_sets.append(coef)
+        hydro_offsets.append(np.asarray(offset, float))
+        hydro_names.append(name)
+
+    def add_buoyancy(body, local_pos, volume):
+        if not hydrostatics:
+            return None
+        mk = mbs.AddMarker(MarkerBodyPosition(bodyNumber=body, localPosition=[float(x) for x in local_pos]))
+        return mbs.AddLoad(LoadForceVector(markerNumber=mk, loadVector=[0.0, 0.0, -rho * g * volume], bodyFixed=False))
+
+    # -- object -----------------------------------------------------------------------
+    ob = p.object
+    obj_dict = mbs.CreateRigidBody(
+        inertia=InertiaCuboid(p.object_mass.mass / (ob.length * ob.breadth * ob.height), [ob.length, ob.breadth, ob.height]),
+        referencePosition=list(T_wo[:3, 3]), referenceRotationMatrix=T_wo[:3, :3], gravity=gravity,
+        nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
+    obj_node, obj_body = obj_dict["nodeNumber"], obj_dict["bodyNumber"]
+    add_buoyancy(obj_body, [0, 0, 0], p.object_mass.volume)
+    add_hydro(obj_node, coeffs["object"], [0, 0, 0], ("object", 0))
+
+    vehicles, arms, welds = [], [], []
+    r_G = np.asarray(p.vehicle_mass.r_G, float)
+    r_B = np.asarray(p.vehicle_mass.r_B, float)
+    for k, sol in enumerate(solutions):
+        T_wv = sol.T_world_vehicle
+        Rv = T_wv[:3, :3]
+        vd = mbs.CreateRigidBody(
+            inertia=InertiaCuboid(p.vehicle.mass / (p.vehicle.length * p.vehicle.breadth * p.vehicle.height),
+                                  [p.vehicle.length, p.vehicle.breadth, p.vehicle.height]),
+            referencePosition=list(T_wv[:3, 3] + Rv @ r_G), referenceRotationMatrix=Rv, gravity=gravity,
+            nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
+        vnode, vbody = vd["nodeNumber"], vd["bodyNumber"]
+        frame_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=vbody, localPosition=list(-r_G)))
+        f_load = mbs.AddLoad(LoadForceVector(markerNumber=frame_marker, loadVector=[0.0, 0.0, 0.0], bodyFixed=True))
+        t_load = mbs.AddLoad(LoadTorqueVector(markerNumber=frame_marker, loadVector=[0.0, 0.0, 0.0], bodyFixed=True))
+        add_buoyancy(vbody, r_B - r_G, vehicle_volume)
+        add_hydro(vnode, coeffs["vehicle"], r_B - r_G, ("vehicle", k))
+        vehicles.append(VehicleItems(vnode, vbody, frame_marker, f_load, t_load, r_G.copy()))
+
+        base_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=vbody, localHT=homogeneous(
+            base_in_vehicle[:3, :3], base_in_vehicle[:3, 3] - r_G)))
+        arm_items = add_arm(mbs, p, dh, sol.q, T_wv @ base_in_vehicle, base_marker, gravity, (kp, kd),
+                            add_buoyancy, lambda node, i, k=k: add_hydro(node, coeffs[f"link{i + 1}"], [0, 0, 0], ("link", k, i)))
+        grasp_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=obj_body, localHT=frames[k]))
+        welds.append(mbs.AddObject(ObjectJointGeneric(
+            markerNumbers=[arm_items.ee_marker, grasp_marker], constrainedAxes=[1, 1, 1, 1, 1, 1],
+            visualization={'show': False})))
+        arms.append(arm_items)
+
+    hydro = None
+    if hydrodynamics:
+        hydro = HydroLoads(
+            mbs, hydro_nodes,
+            added_mass=[c.added_mass for c in hydro_sets],
+            linear_damping=[c.linear_damping for c in hydro_sets],
+            quadratic_damping=[c.quadratic_damping for c in hydro_sets],
+            centre_offsets=hydro_offsets, current=p.environment.current)
+
+    model = Model(SC=SC, mbs=mbs, parameters=p, vehicles=vehicles, arms=arms, object_node=obj_node,
+                  object_body=obj_body, grasp_joints=welds, hydro=hydro, hydro_bodies=hydro_names,
+                  initial=solutions, dh=dh, base_in_vehicle=base_in_vehicle, T_world_object0=T_wo,
+                  joint_servo_gains=(kp, kd),
+                  volumes=volumes)
+    mbs.SetPreStepUserFunction(model._prestep)
+    mbs.Assemble()
+    if hydro is not None:
+        hydro.bind(mbs)
+    return model
