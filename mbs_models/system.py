@@ -31,8 +31,9 @@ from typing import Callable
 import numpy as np
 import exudyn as exu
 from exudyn.itemInterface import (
-    LoadForceVector, LoadTorqueVector, MarkerBodyPosition, MarkerBodyRigid, ObjectConnectorTorsionalSpringDamper,
-    ObjectJointGeneric, ObjectJointRevoluteZ)
+    LoadForceVector, LoadTorqueVector, NodeGenericData, MarkerBodyPosition, MarkerBodyRigid, ObjectConnectorTorsionalSpringDamper,
+    ObjectJointGeneric, ObjectJointRevoluteZ, VObjectConnectorTorsionalSpringDamper, VObjectJointGeneric,
+    VObjectJointRevoluteZ)
 from exudyn.utilities import InertiaCuboid, InertiaCylinder
 
 from mbs_models import arm as arm_kin
@@ -236,10 +237,7 @@ class Model:
         s.timeIntegration.verboseMode = 0
         s.linearSolver.solverType = exu.LinearSolverType.EigenSparse
         s.solution.file.write = False
-        s.solution.writeInitialValues = False
         s.parallel.numberOfThreads = 1
-        s.displayComputationTime = False
-        s.displayStatistics = False
         return s
 
 
@@ -368,10 +366,13 @@ def add_arm(mbs, parameters, dh, q, T_world_base, base_marker, gravity, servo_ga
         lnode, lbody = ld["nodeNumber"], ld["bodyNumber"]
         child_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=lbody, localPosition=[0.0, 0.0, -centres[i]]))
         joints.append(mbs.AddObject(ObjectJointRevoluteZ(
-            markerNumbers=[parent_marker, child_marker], visualization={'show': False})))
+            markerNumbers=[parent_marker, child_marker], visualization=VObjectJointRevoluteZ(show=False))))
+        # a data node holds the last measured angle, so the servo angle is continuous (no 2 pi jump)
+        turns = mbs.AddNode(NodeGenericData(initialCoordinates=[float(theta[i])],
+                                            numberOfDataCoordinates=1))
         servos.append(mbs.AddObject(ObjectConnectorTorsionalSpringDamper(
-            markerNumbers=[parent_marker, child_marker], stiffness=kp, damping=kd,
-            offset=float(theta[i]), visualization={'show': False})))
+            markerNumbers=[parent_marker, child_marker], nodeNumber=turns, stiffness=kp, damping=kd,
+            offset=float(theta[i]), visualization=VObjectConnectorTorsionalSpringDamper(show=False))))
         # DH frame i in the body frame: Tz(-c) Tz(d) Tx(a) Rx(alpha)
         local_i = homogeneous(p=[0, 0, dh.d[i] - centres[i]]) @ homogeneous(p=[dh.a[i], 0, 0]) @ \
             homogeneous(rot_x(dh.alpha[i]))
@@ -578,7 +579,7 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
         grasp_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=obj_body, localHT=frames[k]))
         welds.append(mbs.AddObject(ObjectJointGeneric(
             markerNumbers=[arm_items.ee_marker, grasp_marker], constrainedAxes=[1, 1, 1, 1, 1, 1],
-            visualization={'show': False})))
+            visualization=VObjectJointGeneric(show=False))))
         arms.append(arm_items)
 
     hydro = None
