@@ -42,6 +42,15 @@ from exudyn.itemInterface import ObjectGenericODE2, VObjectGenericODE2
 from mbs_models.hydro_coefficients import coriolis_added_mass
 
 
+def _cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N,3) arrays (cheaper than np.cross for small N)."""
+    return u[:, _I1] * w[:, _I2] - u[:, _I2] * w[:, _I1]
+
+
+_I1 = np.array([1, 2, 0])
+_I2 = np.array([2, 0, 1])
+
+
 def euler_parameters_to_rotation(ep: np.ndarray) -> np.ndarray:
     """Rotation matrices (N,3,3), body to world, from Euler parameters (N,4) = [e0, e1, e2, e3]."""
     e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
@@ -68,6 +77,25 @@ def local_angular_velocity_matrix(ep: np.ndarray) -> np.ndarray:
     return 2.0 * G
 
 
+def _quadratic_maps():
+    """Constant tensors with A = (ep ep^T).ravel() @ _EP_TO_A and G = ep @ _EP_TO_G (reshaped).
+
+    A(ep) is written as a homogeneous quadratic form (its constant 1 replaced by ep.ep, equal for
+    unit Euler parameters) whose coefficients are recovered by polarisation; G is linear in ep.
+    """
+    def homogeneous_a(e):
+        return euler_parameters_to_rotation(e[None])[0] + (e @ e - 1.0) * np.eye(3)
+
+    basis = np.eye(4)
+    to_a = np.zeros((16, 9))
+    for k in range(4):
+        for l in range(4):
+            to_a[4 * k + l] = (0.25 * (homogeneous_a(basis[k] + basis[l])
+                                       - homogeneous_a(basis[k] - basis[l]))).ravel()
+    to_g = np.array([local_angular_velocity_matrix(basis[k][None])[0].ravel() for k in range(4)])
+    return to_a, to_g
+
+
 def _skew(r: np.ndarray) -> np.ndarray:
     """Skew matrices (N,3,3) of vectors (N,3): skew(r) x = r x x."""
     S = np.zeros((r.shape[0], 3, 3))
@@ -75,6 +103,9 @@ def _skew(r: np.ndarray) -> np.ndarray:
     S[:, 1, 0], S[:, 1, 2] = r[:, 2], -r[:, 0]
     S[:, 2, 0], S[:, 2, 1] = -r[:, 1], r[:, 0]
     return S
+
+
+_EP_TO_A, _EP_TO_G = _quadratic_maps()
 
 
 @dataclass(frozen=True)
@@ -121,13 +152,12 @@ class HydroLoads:
         self.quadratic_damping = self._check(quadratic_damping, (n, 6), "quadratic_damping", nonneg=True)
         self.centre_offsets = self._check(centre_offsets, (n, 3), "centre_offsets")
         self.current = self._check(current, (3,), "current")
-        self._skew_r = _skew(self.centre_offsets)
+        self._minus_skew_r = -_skew(self.centre_offsets)
         self._ndof = 7 * n
         blk = np.arange(7)
         rows = (7 * np.arange(n))[:, None, None] + blk[None, :, None] + 0 * blk[None, None, :]
         cols = (7 * np.arange(n))[:, None, None] + 0 * blk[None, :, None] + blk[None, None, :]
-        self._rows = rows.ravel().astype(float)
-        self._cols = cols.ravel().astype(float)
+        self._triplets = np.column_stack([rows.ravel(), cols.ravel(), np.zeros(rows.size)]).astype(float)
         self._ltg = None
         self._qref = None
         self.object_number = mbs.AddObject(ObjectGenericODE2(
@@ -149,9 +179,10 @@ class HydroLoads:
         return a
 
     def _container(self, blocks: np.ndarray):
+        """Sparse (block-diagonal) matrix container from per-body 7x7 blocks."""
+        self._triplets[:, 2] = blocks.ravel()
         mc = exu.MatrixContainer()
-        triplets = np.column_stack([self._rows, self._cols, blocks.ravel()])
-        mc.SetWithSparseMatrix(triplets, self._ndof, self._ndof)
+        mc.SetWithSparseMatrix(self._triplets, self._ndof, self._ndof)
         return mc
 
     def bind(self, mbs):
@@ -166,33 +197,40 @@ class HydroLoads:
         qn = q[self._ltg]            # (N,7)
         vn = q_t[self._ltg]
         ep = qn[:, 3:7]
-        A = euler_parameters_to_rotation(ep)
-        G = local_angular_velocity_matrix(ep)
-        AT = np.transpose(A, (0, 2, 1))
-        L = np.zeros((len(self.nodes), 6, 7))
-        L[:, :3, :3] = AT
-        L[:, :3, 3:] = -self._skew_r @ G
+        n = ep.shape[0]
+        # A and G are quadratic / linear in the Euler parameters: one product each
+        A = ((ep[:, :, None] * ep[:, None, :]).reshape(n, 16) @ _EP_TO_A).reshape(n, 3, 3)
+        G = (ep @ _EP_TO_G).reshape(n, 3, 4)
+        L = np.zeros((n, 6, 7))
+        L[:, :3, :3] = np.transpose(A, (0, 2, 1))
+        L[:, :3, 3:] = self._minus_skew_r @ G
         L[:, 3:, 3:] = G
-        nu = np.einsum("nij,nj->ni", L, vn)
-        nu_c = np.zeros_like(nu)
-        nu_c[:, :3] = np.einsum("nij,j->ni", AT, self.current)
-        return HydroState(A=A, L=L, nu=nu, nu_r=nu - nu_c)
+        nu = (L @ vn[:, :, None])[:, :, 0]
+        nu_r = nu.copy()
+        nu_r[:, :3] -= self.current @ A          # A^T v_c
+        return HydroState(A=A, L=L, nu=nu, nu_r=nu_r)
 
     def generalized_terms(self, q: np.ndarray, q_t: np.ndarray):
         """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks at this state."""
         s = self.state(q, q_t)
         nu_r = s.nu_r
-        omega = s.nu[:, 3:]
-        v_r_ref = nu_r[:, :3] - np.cross(omega, self.centre_offsets)
+        n = nu_r.shape[0]
+        ma = self.added_mass
+        v_r, omega = nu_r[:, :3], nu_r[:, 3:]
+        v_r_ref = v_r - _cross(omega, self.centre_offsets)     # relative velocity of the node
+        a = ma[:, :3] * v_r
+        b = ma[:, 3:] * omega
+        # one batched cross product: omega x v_r_ref, omega x a, v_r x a, omega x b
+        c = _cross(np.concatenate([omega, omega, v_r, omega]),
+                   np.concatenate([v_r_ref, a, a, b])).reshape(4, n, 3)
         d = self.linear_damping + self.quadratic_damping * np.abs(nu_r)
-        f = coriolis_added_mass(self.added_mass, nu_r)
-        f[:, :3] += self.added_mass[:, :3] * np.cross(omega, v_r_ref)
-        f += d * (s.nu - nu_r)          # D nu_c
+        f = d * (s.nu - nu_r)                                    # D nu_c
+        f[:, :3] += ma[:, :3] * c[0] - c[1]                      # M_A11 (omega x v_r) - C_A part
+        f[:, 3:] -= c[2] + c[3]                                  # Munk and rotational C_A part
         LT = np.transpose(s.L, (0, 2, 1))
-        M = LT @ (self.added_mass[:, :, None] * s.L)
-        D = LT @ (d[:, :, None] * s.L)
-        Q = np.einsum("nij,nj->ni", LT, f)
-        return M, D, Q
+        MD = LT[None] @ (np.stack([ma, d])[:, :, :, None] * s.L[None])
+        Q = (LT @ f[:, :, None])[:, :, 0]
+        return MD[0], MD[1], Q
 
     def update(self, mbs):
         """Refresh mass, damping and force of the generic object (once per solver step)."""
