@@ -139,6 +139,7 @@ class Model:
     joint_servo_gains: tuple
     volumes: dict              #: displaced volumes, :func:`displaced_volumes`
     prestep_callbacks: list = field(default_factory=list)
+    step: float = 0.0          #: solver step of the last :meth:`simulation_settings` (mid-step fluid-load prediction)
 
     def add_prestep(self, fn: Callable[[object, float], None]) -> None:
         """Register ``fn(mbs, t)``, called once per solver step after the fluid loads update."""
@@ -146,7 +147,7 @@ class Model:
 
     def _prestep(self, mbs, t):
         if self.hydro is not None:
-            self.hydro.update(mbs)
+            self.hydro.update(mbs, self.step)
         for fn in self.prestep_callbacks:
             fn(mbs, t)
         return True
@@ -229,6 +230,7 @@ class Model:
         """Solver settings of the project (generalized-alpha, EigenSparse, modified Newton)."""
         sp = self.parameters.simulation
         h = float(sp.step if step is None else step)
+        self.step = h
         s = exu.SimulationSettings()
         s.timeIntegration.numberOfSteps = max(1, int(round(end_time / h)))
         s.timeIntegration.endTime = end_time
@@ -403,10 +405,11 @@ class SingleBody:
     volume: float
     coefficients: HydroCoefficients | None
     hydro: HydroLoads | None
+    step: float = 0.0
 
     def _prestep(self, mbs, t):
         if self.hydro is not None:
-            self.hydro.update(mbs)
+            self.hydro.update(mbs, self.step)
         return True
 
     def simulation_settings(self, end_time, step=None):
@@ -414,7 +417,8 @@ class SingleBody:
 
 
 def build_single_body(parameters, kind: str = "object", volume: float | None = None, hydrodynamics: bool = True,
-                      hydrostatics: bool = True, position=(0.0, 0.0, 0.0), rotation=None, current=None) -> SingleBody:
+                      hydrostatics: bool = True, position=(0.0, 0.0, 0.0), rotation=None, current=None,
+                      velocity=(0.0, 0.0, 0.0), angular_velocity=(0.0, 0.0, 0.0)) -> SingleBody:
     """A single free body with the same inertia, hydrostatics and hydrodynamics as in :func:`build_system`.
 
     Parameters
@@ -423,6 +427,7 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
     volume : displaced volume [m^3]; default the body's own (vehicle: derived from the trim).
     rotation : 3x3 initial rotation body to world (default identity).
     current : (3,) water velocity in the world frame, default ``params/environment.csv``.
+    velocity, angular_velocity : (3,) initial velocity of the reference point and angular velocity, world frame.
     """
     p = parameters
     dh = arm_kin.DHTable.from_parameters(p)
@@ -455,6 +460,7 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()
     d = mbs.CreateRigidBody(inertia=inertia, referencePosition=list(position), referenceRotationMatrix=R,
+                            initialVelocity=list(velocity), initialAngularVelocity=list(angular_velocity),
                             gravity=[0.0, 0.0, g] if hydrostatics else [0.0, 0.0, 0.0],
                             nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
     node, body = d["nodeNumber"], d["bodyNumber"]

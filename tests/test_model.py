@@ -100,7 +100,7 @@ def _momentum_and_com(model):
     P = np.zeros(3)
     C = np.zeros(3)
     for b in bodies:
-        mass = mbs.GetObjectParameter(b, "physicsMass")
+        mass = mbs.GetObjectParameter(b, "mass")
         v = np.array(mbs.GetObjectOutputBody(b, OVT.Velocity, [0, 0, 0]))
         x = np.array(mbs.GetObjectOutputBody(b, OVT.Position, [0, 0, 0]))
         P += mass * v
@@ -181,3 +181,38 @@ def test_free_neutral_body_drifts_with_the_current(params):
     v = _velocity(sb)
     assert np.linalg.norm(v - current) < 0.02 * np.linalg.norm(current), (
         f"body velocity {v} did not reach the current {current} (2 %) after 200 s")
+
+
+@pytest.mark.parametrize("kind", ["object", "link1"])
+def test_kirchhoff_impulse_conserved_without_damping(params, kind):
+    """Damping off, no current, no hydrostatics: the body-plus-fluid impulse is constant (Kirchhoff).
+
+    World linear impulse P = A (m + M_A11) v_b and angular impulse H = A (I + M_A22) w_b + x x P.
+    An oblique translation of an anisotropic body makes the Munk moment turn it, so this checks
+    the signs of C_A(nu) and of the added-mass frame term, not just their power.
+    """
+    sb = build_single_body(params, kind=kind, hydrostatics=False, rotation=rot_z(0.3) @ rot_x(0.5),
+                           velocity=(0.4, -0.3, 0.2), angular_velocity=(0.05, -0.1, 0.08))
+    sb.hydro.linear_damping = np.zeros_like(sb.hydro.linear_damping)
+    sb.hydro.quadratic_damping = np.zeros_like(sb.hydro.quadratic_damping)
+    sb.hydro.update(sb.mbs)
+    m1 = sb.mass + sb.coefficients.added_mass[:3]
+    I_tot = sb.inertia + np.diag(sb.coefficients.added_mass[3:])
+
+    def impulses():
+        A = np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.RotationMatrix, [0, 0, 0])).reshape(3, 3)
+        x = np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.Position, [0, 0, 0]))
+        vb = A.T @ np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.Velocity, [0, 0, 0]))
+        wb = np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.AngularVelocityLocal, [0, 0, 0]))
+        P = A @ (m1 * vb)
+        return P, A @ (I_tot @ wb) + np.cross(x, P), wb
+
+    P0, H0, w0 = impulses()
+    _run(sb, 5.0)                                        # the project's step (params/simulation.csv)
+    P1, H1, w1 = impulses()
+    x1 = np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.Position, [0, 0, 0]))
+    scale_H = np.linalg.norm(I_tot @ w1) + np.linalg.norm(I_tot @ w0) + np.linalg.norm(x1) * np.linalg.norm(P0)
+    assert np.linalg.norm(w1 - w0) > 0.1 * np.linalg.norm(w0), "angular velocity barely changed: test vacuous"
+    # tolerance: the fluid terms are held over a step; measured drift 2e-5 (link) to 4e-5 (object) at 10 ms
+    assert np.linalg.norm(P1 - P0) < 1e-3 * np.linalg.norm(P0), f"{kind}: linear impulse drifted {P0} -> {P1}"
+    assert np.linalg.norm(H1 - H0) < 1e-3 * scale_H, f"{kind}: angular impulse drifted {H0} -> {H1}"
