@@ -12,6 +12,22 @@ import argparse
 import sys
 
 
+def print_derived(p) -> None:
+    """Print the quantities the model derives from the tables (never typed into params/)."""
+    from mbs_models.system import displaced_volumes
+    from mbs_models.thrusters import max_pure_wrench
+    rho, g = p.environment.rho_w, p.environment.g
+    vol = displaced_volumes(p)
+    w_obj = p.object_mass.weight_in_water(rho, g)
+    up = max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, [0, 0, -1, 0, 0, 0])
+    print("derived:")
+    print(f"  vehicle displaced volume      {vol['vehicle']:.4f} m^3 (trim ratio {p.vehicle_mass.trim_ratio:g} incl. arm)")
+    print(f"  arm displaced volume          {vol['links'].sum():.4f} m^3, arm weight in water "
+          f"{(7 * p.arm.m_l - rho * vol['links'].sum()) * g:.1f} N")
+    print(f"  object weight in water        {w_obj:.1f} N (mass {p.object_mass.mass:g} kg, volume {p.object_mass.volume:g} m^3)")
+    print(f"  heave thrust per vehicle      {up:.1f} N; swarm of 4: {4 * up:.0f} N = {4 * up / w_obj:.1f} x object weight")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -27,7 +43,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "params":
             p = load_parameters(args.folder)
-            print(f"parameters in '{args.folder}' are valid (sha256 {p.digest()[:12]})")
+            print(f"parameters in '{p.folder}' are valid ({len(p.files)} files, sha256 {p.digest()[:12]})")
+            print_derived(p)
         elif args.command == "bench":
             from study import bench
             bench.run(duration=args.duration)

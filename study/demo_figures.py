@@ -30,8 +30,10 @@ def _outline(ax, pts, i, j, **kw):
 def draw(model, df):
     """Draw the two demo figures; returns the written PNG paths."""
     p = model.parameters
-    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
-    views = [(0, 1, "x (north) [m]", "y (east) [m]", "top view"), (0, 2, "x (north) [m]", "z (down) [m]", "side view")]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 5.8), gridspec_kw={"width_ratios": [1, 1.2, 1.6]})
+    views = [(0, 1, "x (north) [m]", "y (east) [m]", "top view (x-y)"),
+             (0, 2, "x (north) [m]", "z (down) [m]", "side view (x-z)"),
+             (1, 2, "y (east) [m]", "z (down) [m]", "end view (y-z)")]
     obj_T = model.T_world_object0
     obj_pts = _box_corners(obj_T, (p.object.length, p.object.breadth, p.object.height))
     for ax, (i, j, xl, yl, title) in zip(axes, views):
@@ -49,11 +51,13 @@ def draw(model, df):
         ax.set_aspect("equal")
         ax.grid(True, alpha=0.3)
     axes[1].invert_yaxis()
-    axes[0].legend(loc="upper left", fontsize=8)
+    axes[2].invert_yaxis()
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=9)
     fig.suptitle("Demo: initial configuration from inverse kinematics (arms as joint chains, + vehicle centres)")
     DEMO_DIR.mkdir(parents=True, exist_ok=True)
     f1 = DEMO_DIR / "initial_configuration.png"
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(f1, dpi=120)
     fig.savefig(f1.with_suffix(".pdf"))
     plt.close(fig)
@@ -67,7 +71,7 @@ def draw(model, df):
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=8, ncol=5)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle("Demo: displacement under constant feed-forward thrust (no feedback control)")
+    fig.suptitle("Demo: displacement under constant feed-forward thrust (no feedback control)\nmirror-symmetric layout: some vehicle curves lie on top of each other")
     f2 = DEMO_DIR / "displacement.png"
     fig.tight_layout()
     fig.savefig(f2, dpi=120)

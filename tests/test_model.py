@@ -216,3 +216,45 @@ def test_kirchhoff_impulse_conserved_without_damping(params, kind):
     # tolerance: the fluid terms are held over a step; measured drift 2e-5 (link) to 4e-5 (object) at 10 ms
     assert np.linalg.norm(P1 - P0) < 1e-3 * np.linalg.norm(P0), f"{kind}: linear impulse drifted {P0} -> {P1}"
     assert np.linalg.norm(H1 - H0) < 1e-3 * scale_H, f"{kind}: angular impulse drifted {H0} -> {H1}"
+
+
+def test_object_weight_in_water_within_swarm_vertical_thrust_capacity(params):
+    """The object sinks (Table 8) and four vehicles can carry it with a margin of at least 2."""
+    from mbs_models.thrusters import max_pure_wrench
+    p = params
+    w = p.object_mass.weight_in_water(p.environment.rho_w, p.environment.g)
+    up = max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, [0, 0, -1, 0, 0, 0])
+    assert w > 0, f"object weight in water {w:.1f} N: not negatively buoyant (Table 8)"
+    # the pure-heave capacity of the layout equals the sum of the vertical thrusters here
+    vertical = p.thrusters.max_thrust[np.abs(p.thrusters.direction[:, 2]) > 0.99].sum()
+    assert abs(up - vertical) < 1e-6 * vertical, f"heave capacity {up:.1f} N vs vertical thrusters {vertical:.1f} N"
+    assert 4 * up >= 2 * w, f"swarm heave capacity {4 * up:.0f} N is less than twice the object weight {w:.0f} N"
+
+
+def test_build_system_rejects_bad_arguments(params):
+    for kwargs, word in [({"n_vehicles": 0}, "n_vehicles"), ({"n_vehicles": 5}, "n_vehicles"),
+                         ({"object_position": (0, 0)}, "object_position"),
+                         ({"object_position": (0, 0, np.nan)}, "object_position"),
+                         ({"object_yaw": np.inf}, "object_yaw")]:
+        with pytest.raises(ValueError, match=word):
+            build_system(params, **kwargs)
+
+
+def test_hydro_override_table_replaces_derived_coefficients(params, tmp_path):
+    import shutil
+    import study
+    from mbs_models.system import hydro_coefficients_for_bodies, link_geometry
+    folder = tmp_path / "params"
+    shutil.copytree(study.paths.PARAMS_DIR, folder, ignore=shutil.ignore_patterns("scenarios"))
+    with open(folder / "hydro_overrides.csv", "a") as f:
+        f.write("object,heave,1234.5,,99.0,SI,test: CFD look-up stand-in\n")
+    p2 = study.load_parameters(folder)
+    lengths, _ = link_geometry(params, arm_kin.DHTable.from_parameters(params))
+    base = hydro_coefficients_for_bodies(params, lengths)["object"]
+    over = hydro_coefficients_for_bodies(p2, lengths)["object"]
+    assert over.added_mass[2] == 1234.5 and over.quadratic_damping[2] == 99.0, "override not applied"
+    assert over.linear_damping[2] == base.linear_damping[2], "empty override field must keep the derived value"
+    assert np.array_equal(np.delete(over.added_mass, 2), np.delete(base.added_mass, 2)), "other entries changed"
+    model = build_system(p2, n_vehicles=1)
+    k = model.hydro_bodies.index(("object", 0))
+    assert model.hydro.added_mass[k, 2] == 1234.5, "override did not reach the multibody"
