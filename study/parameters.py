@@ -1023,9 +1023,10 @@ def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
             if not source.startswith(want):
                 errs.add(path, n, f"source {source!r} must start with {want!r}", sym)
                 bad = True
-        elif source.lower().startswith("paper"):
-            errs.add(path, n, f"source {source!r}: this table is not in the paper; "
-                     "write 'assumed: <reason>' or a literature reference", sym)
+        elif source.lower().startswith("paper table"):
+            errs.add(path, n, f"source {source!r}: this table is not one of the paper's tables; "
+                     "cite the paper's text ('paper sec. 2.2'), write 'assumed: <reason>' "
+                     "or a literature reference", sym)
             bad = True
         value, reason = _parse_number(cells["value"])
         if reason is not None:
@@ -1270,6 +1271,55 @@ def _resolve(folder: str | os.PathLike) -> Path:
     if path == Path(PARAMS_DIR.name):
         return PARAMS_DIR
     return PROJ_ROOT / path
+
+
+RULE_NAMES = tuple(_RULES)
+
+
+def read_symbol_table(path: str | os.PathLike, symbols: Mapping[str, tuple[str, str]],
+                      paper_table: int | None = None) -> dict[str, float]:
+    """Read and validate one ``symbol,value,unit,source,note`` table against a schema.
+
+    The same checks as :func:`load_parameters` applies to its own tables: header, every
+    required symbol present once, no unknown symbol, unit exactly as expected, a source on
+    every row, a finite plain number within its rule. Angles with unit ``pi rad`` are
+    returned in rad.
+
+    Parameters
+    ----------
+    path : path of the CSV file.
+    symbols : mapping symbol -> (unit, rule), rule one of :data:`RULE_NAMES`
+        ('pos', 'nonneg', 'finite', 'pos_int', 'sign').
+    paper_table : int, optional
+        If the table is one of the paper's, every source must start with 'paper Table n'.
+
+    Returns
+    -------
+    dict symbol -> float
+
+    Raises
+    ------
+    ParameterError
+        Naming the file, the row (or symbol) and what was expected; every problem is listed.
+    """
+    for sym, (unit, rule) in symbols.items():
+        if rule not in _RULES:
+            raise ValueError(f"read_symbol_table: rule {rule!r} of symbol {sym!r} is not one of {RULE_NAMES}")
+    path = Path(path)
+    schema = _TableSchema(path.name, paper_table, {k: _Spec(u, r) for k, (u, r) in symbols.items()})
+    errs = _Collector()
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        errs.add(path, None, "missing file: expected a table with header "
+                 f"{','.join(HEADER)} and symbols {list(symbols)}")
+        errs.raise_if_any()
+    except OSError as exc:
+        errs.add(path, None, f"cannot read file ({exc})")
+        errs.raise_if_any()
+    values, _ = _read_table(path, raw, schema, errs)
+    errs.raise_if_any()
+    return values
 
 
 def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
