@@ -100,6 +100,7 @@ SCHEMA: dict[str, tuple[str, str]] = {
     "position_message_bytes": ("byte", "pos_int"),
     "usbl_message_bytes": ("byte", "pos_int"),
     "gd_message_bytes": ("byte", "pos_int"),
+    "float_bytes": ("byte", "pos_int"),
 }
 
 #: Message kinds, in the order used to break ties between simultaneous events.
@@ -119,7 +120,8 @@ _PAYLOAD_SYMBOL = {
     "gd": "gd_message_bytes",
 }
 _INT_SYMBOLS = ("usbl_vehicle", "header_bytes", "position_message_bytes",
-                "usbl_message_bytes", "gd_message_bytes")
+                "usbl_message_bytes", "gd_message_bytes", "float_bytes")
+_FLOAT_DTYPES = {4: np.float32, 8: np.float64}
 _RULE_CHECKS = {
     "pos": lambda v: v > 0,
     "nonneg": lambda v: v >= 0,
@@ -167,6 +169,9 @@ class NetworkParameters:
         Bytes of the header of every message.
     position_message_bytes, usbl_message_bytes, gd_message_bytes : int
         Payload bytes of the 'position', 'usbl_fix' / 'relay_fix' and 'gd' messages.
+    float_bytes : int
+        Bytes of one encoded number: 4 (float32, the shipped encoding) or 8 (float64, lossless;
+        for checks that must reproduce the ideal distances to round-off).
     """
 
     exchange_period: float
@@ -183,6 +188,7 @@ class NetworkParameters:
     position_message_bytes: int
     usbl_message_bytes: int
     gd_message_bytes: int
+    float_bytes: int = FLOAT_BYTES
 
     @classmethod
     def from_values(cls, values: Mapping[str, float]) -> "NetworkParameters":
@@ -225,6 +231,8 @@ class NetworkParameters:
                 problems.append((sym, f"value {v} {unit} violates rule {rule!r}"))
                 continue
             kwargs[sym] = int(v) if sym in _INT_SYMBOLS else v
+        if "float_bytes" in kwargs and kwargs["float_bytes"] not in _FLOAT_DTYPES:
+            problems.append(("float_bytes", f"value {kwargs['float_bytes']} must be 4 (float32) or 8 (float64)"))
         if "packet_loss" in kwargs and not kwargs["packet_loss"] < 1.0:
             problems.append(("packet_loss", f"value {kwargs['packet_loss']} must be < 1"))
         if problems:
@@ -243,8 +251,8 @@ class NetworkParameters:
         return getattr(self, _PAYLOAD_SYMBOL[kind])
 
     def payload_capacity(self, kind: str) -> int:
-        """Number of float32 values the payload of ``kind`` holds."""
-        return self.payload_bytes(kind) // FLOAT_BYTES
+        """Number of encoded numbers the payload of ``kind`` holds."""
+        return self.payload_bytes(kind) // self.float_bytes
 
     def message_bytes(self, kind: str) -> int:
         """Total bytes (header + payload) of a message of ``kind``."""
@@ -557,7 +565,7 @@ class AcousticNetwork:
         if data.size > p.payload_capacity(kind) or not np.all(np.isfinite(data)):
             raise ValueError(f"{kind!r} payload must hold at most {p.payload_capacity(kind)} "
                              f"finite values, got {data!r}")
-        data = data.astype(np.float32).astype(float)
+        data = data.astype(_FLOAT_DTYPES[p.float_bytes]).astype(float)
         data.setflags(write=False)
         size = p.message_bytes(kind)
         msg_id = next(self._ids)
