@@ -1,0 +1,1273 @@
+"""Measurement models of the on-board and surface sensors (paper sec. 3.3, eq. 38-45).
+
+Every class here is a *pure measurement model*: it is given the true quantities
+(positions, rotation matrices, accelerations, depths, joint angles) as arguments of
+its ``measure`` method and returns only what the device would report. No class reads
+a multibody model; the caller extracts the truth from whatever simulation it runs.
+Randomness comes from a :class:`numpy.random.Generator` handed to the constructor by
+the caller, so a run is reproducible from its seed. Constant biases (accelerometer,
+gyroscope, pressure) are drawn once, in the constructor.
+
+Every sensor figure lives in ``params/sensors.csv`` (see :data:`SCHEMA`) and reaches
+the models through :class:`SensorParameters`; nothing here types in a sensor number.
+:meth:`SensorParameters.noiseless` gives the same table with every noise, bias and
+disturbance figure set to zero (and ``W`` to the identity): with it, every model
+returns the exact truth.
+
+Conventions
+-----------
+* World frame NED (x north, y east, z down); body frame x forward, y starboard,
+  z down. ``R_wb`` maps body-frame vectors to the world frame (the paper's
+  :math:`R_b^N(\\eta_2)`); roll, pitch, yaw follow the ZYX convention
+  ``R = Rz(yaw) Ry(pitch) Rx(roll)`` as in :func:`study.parameters.rpy_to_matrix`.
+* Gravity in the world frame is ``g_E = [0, 0, +g]`` (it points down, along +z).
+* Quaternions are Hamilton quaternions ``[w, x, y, z]`` of the body-to-world
+  rotation.
+* Sampling: the internal sensors are read at the control period ``dt`` (the paper
+  uses Delta t = 0.1 s, sec. 2.2). A white noise given as a *density* ``N`` (unit
+  per sqrt(Hz)) becomes a per-sample standard deviation ``N * sqrt(1/dt)``: the
+  sample is the average of the white signal over one period ``dt`` (equivalently,
+  the noise is band-limited to the Nyquist frequency ``1/(2 dt)`` of a one-sided
+  density). Figures given directly as per-sample standard deviations are used as is.
+* Units: SI, except the magnetic field in uT and the angles that the datasheets
+  print in degrees (stored with unit ``deg`` and exposed in rad by properties).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+from typing import Mapping, NamedTuple
+
+import numpy as np
+
+from study.parameters import ParameterError
+
+__all__ = [
+    "TABLE_FILE",
+    "SCHEMA",
+    "SensorParameters",
+    "Usbl",
+    "Gps",
+    "ModemRanging",
+    "Imu",
+    "MahonyFilter",
+    "Attitude",
+    "FusedAttitude",
+    "PressureSensor",
+    "Echosounder",
+    "JointEncoders",
+    "compensate_magnetometer",
+    "per_sample_sigma",
+    "quat_to_matrix",
+    "matrix_to_quat",
+    "matrix_to_rpy",
+]
+
+#: File name of the sensor table inside ``params/``.
+TABLE_FILE = "sensors.csv"
+
+_XYZ = "xyz"
+_W_NAMES = tuple(f"W_{i}{j}" for i in range(1, 4) for j in range(1, 4))
+
+#: symbol -> (unit, rule) of every row of ``params/sensors.csv``; rules as in
+#: :func:`study.parameters.read_symbol_table`.
+SCHEMA: Mapping[str, tuple[str, str]] = {
+    # USBL on the surface vehicle (eq. 38)
+    "usbl_sigma_range_rel": ("1", "nonneg"),
+    "usbl_sigma_range_min": ("m", "nonneg"),
+    "usbl_sigma_bearing": ("rad", "nonneg"),
+    "usbl_sigma_elevation": ("rad", "nonneg"),
+    # GPS of the surface vehicle (eq. 20)
+    "gps_sigma": ("m", "nonneg"),
+    # acoustic modem ranging (sec. 3.3.1)
+    "modem_sigma_range": ("m", "nonneg"),
+    # IMU (eq. 39-41)
+    "acc_noise_density": ("m/s^2/sqrt(Hz)", "nonneg"),
+    "acc_bias_sigma": ("m/s^2", "nonneg"),
+    "gyro_noise_density": ("rad/s/sqrt(Hz)", "nonneg"),
+    "gyro_bias_sigma": ("rad/s", "nonneg"),
+    "mag_noise_sigma": ("uT", "nonneg"),
+    **{f"H_d_{c}": ("uT", "finite") for c in _XYZ},
+    **{name: ("1", "finite") for name in _W_NAMES},
+    **{f"H_N_{c}": ("uT", "finite") for c in _XYZ},
+    # attitude filter (ref. [41]) and its output model (eq. 42)
+    "mahony_kp": ("rad/s", "pos"),
+    "mahony_ki": ("rad/s^2", "nonneg"),
+    "mahony_w_acc": ("1", "nonneg"),
+    "mahony_w_mag": ("1", "nonneg"),
+    "att_sigma_roll_pitch": ("deg", "nonneg"),
+    "att_sigma_yaw": ("deg", "nonneg"),
+    # pressure transmitter (eq. 43-45)
+    "pressure_bias_sigma": ("Pa", "nonneg"),
+    "pressure_noise_sigma": ("Pa", "nonneg"),
+    "p_atm": ("Pa", "pos"),
+    "pressure_init_samples": ("1", "pos_int"),
+    # echosounder (sec. 3.3.4, eq. 22)
+    "echo_max_range": ("m", "pos"),
+    "echo_min_range": ("m", "nonneg"),
+    "echo_beam_width": ("deg", "nonneg"),
+    "echo_sigma": ("m", "nonneg"),
+    "echo_fov_half_angle": ("deg", "pos"),
+    # joint encoders
+    "encoder_resolution": ("rad", "nonneg"),
+}
+
+#: Symbols set to zero by :meth:`SensorParameters.noiseless` (``W`` becomes the identity).
+_NOISE_SYMBOLS = (
+    "usbl_sigma_range_rel", "usbl_sigma_range_min", "usbl_sigma_bearing",
+    "usbl_sigma_elevation", "gps_sigma", "modem_sigma_range", "acc_noise_density",
+    "acc_bias_sigma", "gyro_noise_density", "gyro_bias_sigma", "mag_noise_sigma",
+    "H_d_x", "H_d_y", "H_d_z", "att_sigma_roll_pitch", "att_sigma_yaw",
+    "pressure_bias_sigma", "pressure_noise_sigma", "echo_beam_width", "echo_sigma",
+    "encoder_resolution",
+)
+
+
+def _ro(values, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.array(values, dtype=float).reshape(shape)
+    arr.setflags(write=False)
+    return arr
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True, eq=False)
+class SensorParameters:
+    """Figures of every sensor model, one field per row of ``params/sensors.csv``.
+
+    The fields carry the symbols of :data:`SCHEMA` with the units stored in the
+    table (see the ``note`` and ``source`` columns there for the meaning and origin
+    of each figure). Properties give the assembled vectors and matrices and the
+    angles in rad.
+
+    Attributes
+    ----------
+    usbl_sigma_range_rel : float
+        Slant-range std as a fraction of the range (eq. 38), 1.
+    usbl_sigma_range_min : float
+        Floor of the slant-range std, m.
+    usbl_sigma_bearing, usbl_sigma_elevation : float
+        Std of the azimuth and elevation angles of a USBL fix, rad.
+    gps_sigma : float
+        Per-axis horizontal std of the surface vehicle's GPS fix (eq. 20), m.
+    modem_sigma_range : float
+        Std of a modem time-of-flight range, m.
+    acc_noise_density : float
+        Accelerometer white-noise density (eq. 39), m/s^2/sqrt(Hz).
+    acc_bias_sigma : float
+        Std of the constant accelerometer bias, m/s^2.
+    gyro_noise_density : float
+        Gyroscope white-noise density (eq. 40), rad/s/sqrt(Hz).
+    gyro_bias_sigma : float
+        Std of the constant gyroscope bias, rad/s.
+    mag_noise_sigma : float
+        Per-sample std of each magnetometer axis (eq. 41), uT.
+    H_d_x, H_d_y, H_d_z : float
+        Hard-iron offset ``H_d`` of eq. 41 in the body frame, uT.
+    W_11, W_12, W_13, W_21, W_22, W_23, W_31, W_32, W_33 : float
+        Soft-iron, scale and misalignment matrix ``W`` of eq. 41 (row, column), 1.
+    H_N_x, H_N_y, H_N_z : float
+        Earth magnetic field ``H^N`` in the world NED frame, uT.
+    mahony_kp : float
+        Proportional gain of the complementary filter, rad/s.
+    mahony_ki : float
+        Integral (gyro-bias) gain of the complementary filter, rad/s^2.
+    mahony_w_acc, mahony_w_mag : float
+        Weights of the gravity and magnetic directions in the filter's correction.
+    att_sigma_roll_pitch, att_sigma_yaw : float
+        Std of the fused attitude output model of eq. 42, deg.
+    pressure_bias_sigma : float
+        Std of the constant pressure bias ``b_p`` of eq. 43, Pa.
+    pressure_noise_sigma : float
+        Per-sample std of the pressure noise of eq. 43, Pa.
+    p_atm : float
+        True atmospheric pressure at the surface, Pa.
+    pressure_init_samples : int
+        Readings averaged at start-up to measure the atmospheric pressure (eq. 44).
+    echo_max_range, echo_min_range : float
+        Detection range limits of the echosounder, m.
+    echo_beam_width : float
+        Full beam width of the echosounder, deg.
+    echo_sigma : float
+        Std of the echosounder range, m.
+    echo_fov_half_angle : float
+        Half-angle of the echosounder's detection cone about body x, deg.
+    encoder_resolution : float
+        Quantisation step of the joint encoders, rad (0: no quantisation).
+    """
+
+    usbl_sigma_range_rel: float
+    usbl_sigma_range_min: float
+    usbl_sigma_bearing: float
+    usbl_sigma_elevation: float
+    gps_sigma: float
+    modem_sigma_range: float
+    acc_noise_density: float
+    acc_bias_sigma: float
+    gyro_noise_density: float
+    gyro_bias_sigma: float
+    mag_noise_sigma: float
+    H_d_x: float
+    H_d_y: float
+    H_d_z: float
+    W_11: float
+    W_12: float
+    W_13: float
+    W_21: float
+    W_22: float
+    W_23: float
+    W_31: float
+    W_32: float
+    W_33: float
+    H_N_x: float
+    H_N_y: float
+    H_N_z: float
+    mahony_kp: float
+    mahony_ki: float
+    mahony_w_acc: float
+    mahony_w_mag: float
+    att_sigma_roll_pitch: float
+    att_sigma_yaw: float
+    pressure_bias_sigma: float
+    pressure_noise_sigma: float
+    p_atm: float
+    pressure_init_samples: int
+    echo_max_range: float
+    echo_min_range: float
+    echo_beam_width: float
+    echo_sigma: float
+    echo_fov_half_angle: float
+    encoder_resolution: float
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_values(cls, values: Mapping[str, float]) -> "SensorParameters":
+        """Build the parameters from a ``symbol -> value`` mapping.
+
+        Parameters
+        ----------
+        values : mapping str -> float
+            Typically ``read_symbol_table(PARAMS_DIR / TABLE_FILE, SCHEMA)``, which
+            has already checked units and ranges row by row.
+
+        Returns
+        -------
+        SensorParameters
+
+        Raises
+        ------
+        ParameterError
+            If a symbol of :data:`SCHEMA` is missing or an unknown one is given,
+            or a relation between rows fails: ``W`` singular, ``H^N`` zero,
+            ``echo_min_range >= echo_max_range`` or a field of view wider than a
+            sphere.
+        """
+        missing = [s for s in SCHEMA if s not in values]
+        unknown = [s for s in values if s not in SCHEMA]
+        if missing or unknown:
+            raise ParameterError(TABLE_FILE, None,
+                                 f"symbols missing {missing} / unknown {unknown}: expected "
+                                 f"exactly {list(SCHEMA)}")
+        kw = {s: float(values[s]) for s in SCHEMA}
+        kw["pressure_init_samples"] = int(round(kw["pressure_init_samples"]))
+        params = cls(**kw)
+        params._check()
+        return params
+
+    def _check(self) -> None:
+        W = self.W
+        if not np.linalg.cond(W) < 1e12:
+            raise ParameterError(TABLE_FILE, "W_11",
+                                 f"soft-iron matrix W = {W.tolist()} is singular: the "
+                                 "magnetometer could not be compensated (eq. 41)")
+        if not np.linalg.norm(self.H_N) > 0:
+            raise ParameterError(TABLE_FILE, "H_N_x", "Earth field H_N is a zero vector: "
+                                 "expected a non-zero field for the heading reference")
+        if not self.echo_min_range < self.echo_max_range:
+            raise ParameterError(TABLE_FILE, "echo_min_range",
+                                 f"echo_min_range = {self.echo_min_range} m must be smaller "
+                                 f"than echo_max_range = {self.echo_max_range} m")
+        if not self.echo_fov_half_angle <= 180.0:
+            raise ParameterError(TABLE_FILE, "echo_fov_half_angle",
+                                 f"echo_fov_half_angle = {self.echo_fov_half_angle} deg: "
+                                 "expected at most 180 deg")
+        if not self.echo_beam_width <= 360.0:
+            raise ParameterError(TABLE_FILE, "echo_beam_width",
+                                 f"echo_beam_width = {self.echo_beam_width} deg: expected "
+                                 "at most 360 deg")
+
+    def noiseless(self) -> "SensorParameters":
+        """Copy with every noise, bias and disturbance figure zero.
+
+        Returns
+        -------
+        SensorParameters
+            Same table with all standard deviations, noise densities, the hard-iron
+            offset ``H_d``, the echosounder beam width (direction error) and the
+            encoder resolution set to 0 and ``W`` set to the identity. Ranges, field
+            of view, ``H^N``, ``p_atm`` and the filter gains are kept. With it every
+            model of this module returns the exact truth.
+        """
+        kw = {s: 0.0 for s in _NOISE_SYMBOLS}
+        kw.update({name: float(name[2] == name[3]) for name in _W_NAMES})
+        return replace(self, **kw)
+
+    def as_dict(self) -> dict[str, float]:
+        """Return ``symbol -> value`` for every field (the inverse of :meth:`from_values`)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    # ------------------------------------------------------------------ assembled views
+    @property
+    def H_d(self) -> np.ndarray:
+        """Hard-iron offset of eq. 41 in the body frame, uT, shape (3,)."""
+        return _ro([self.H_d_x, self.H_d_y, self.H_d_z], (3,))
+
+    @property
+    def W(self) -> np.ndarray:
+        """Soft-iron matrix of eq. 41, shape (3, 3)."""
+        return _ro([getattr(self, name) for name in _W_NAMES], (3, 3))
+
+    @property
+    def H_N(self) -> np.ndarray:
+        """Earth magnetic field in the world NED frame, uT, shape (3,)."""
+        return _ro([self.H_N_x, self.H_N_y, self.H_N_z], (3,))
+
+    @property
+    def att_sigma_rpy(self) -> np.ndarray:
+        """Std of roll, pitch, yaw of the eq. 42 output model, rad, shape (3,)."""
+        return _ro(np.radians([self.att_sigma_roll_pitch, self.att_sigma_roll_pitch,
+                               self.att_sigma_yaw]), (3,))
+
+    @property
+    def echo_beam_width_rad(self) -> float:
+        """Full beam width of the echosounder, rad."""
+        return math.radians(self.echo_beam_width)
+
+    @property
+    def echo_fov_half_angle_rad(self) -> float:
+        """Half-angle of the echosounder detection cone, rad."""
+        return math.radians(self.echo_fov_half_angle)
+
+
+# --------------------------------------------------------------------------- helpers
+def per_sample_sigma(density: float, dt: float) -> float:
+    """Per-sample standard deviation of a white noise given by its density.
+
+    Parameters
+    ----------
+    density : float
+        Noise density, unit/sqrt(Hz).
+    dt : float
+        Sampling period, s (> 0).
+
+    Returns
+    -------
+    float
+        ``density * sqrt(1/dt)``: the std of the average of the white signal over
+        one sampling period.
+    """
+    dt = _positive(dt, "dt")
+    return float(density) * math.sqrt(1.0 / dt)
+
+
+def _positive(value, name: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _vectors(x, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (3,) or (n, 3), got {arr.shape}")
+    return arr
+
+
+def _rotation(R, name: str) -> np.ndarray:
+    arr = np.asarray(R, dtype=float)
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (3, 3) or (n, 3, 3), got {arr.shape}")
+    return arr
+
+
+def _transpose_apply(R: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``R^T v`` for one or a batch of rotations and vectors."""
+    return np.einsum("...ji,...j->...i", R, v)
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrix of a unit Hamilton quaternion ``[w, x, y, z]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (4,)
+        Quaternion of the body-to-world rotation (normalised here).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``R_wb``, mapping body vectors to the world frame.
+    """
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(R) -> np.ndarray:
+    """Unit Hamilton quaternion ``[w, x, y, z]`` (w >= 0) of a rotation matrix.
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation matrix.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+    """
+    R = np.asarray(R, dtype=float)
+    tr = np.trace(R)
+    # Shepperd's method: pivot on the largest of w^2, x^2, y^2, z^2
+    diag = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    k = int(np.argmax(diag))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
+def matrix_to_rpy(R) -> np.ndarray:
+    """Roll, pitch, yaw (ZYX) of a rotation matrix ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        Roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2], rad.
+    """
+    R = np.asarray(R, dtype=float)
+    return np.array([
+        math.atan2(R[2, 1], R[2, 2]),
+        math.asin(max(-1.0, min(1.0, -R[2, 0]))),
+        math.atan2(R[1, 0], R[0, 0]),
+    ])
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ])
+
+
+def compensate_magnetometer(m, W, H_d) -> np.ndarray:
+    """Remove hard- and soft-iron disturbances from magnetometer readings (eq. 41).
+
+    Inverts the deterministic part of eq. 41, ``m = W R^T H^N + H_d``, with a known
+    calibration: ``W^{-1} (m - H_d)``, which equals ``R^T H^N`` plus ``W^{-1}`` times
+    the noise.
+
+    Parameters
+    ----------
+    m : array_like, shape (3,) or (n, 3)
+        Raw magnetometer readings in the body frame, uT.
+    W : array_like, shape (3, 3)
+        Soft-iron matrix of the calibration.
+    H_d : array_like, shape (3,)
+        Hard-iron offset of the calibration, uT.
+
+    Returns
+    -------
+    numpy.ndarray, same shape as ``m``
+        Compensated readings, uT.
+    """
+    m = _vectors(m, "m")
+    W = np.asarray(W, dtype=float)
+    return np.linalg.solve(W, (m - np.asarray(H_d, dtype=float)).T).T
+
+
+# --------------------------------------------------------------------------- USBL, GPS, modem
+class Usbl:
+    """USBL fix of a modem relative to the transducer (eq. 38).
+
+    The device measures the slant range ``r``, the bearing (azimuth) ``az =
+    atan2(y, x)`` and the elevation ``el = atan2(z, sqrt(x^2 + y^2))`` of the
+    modem in the transducer frame; Gaussian noise is added to these three spherical
+    coordinates and the result is converted back to Cartesian coordinates. The
+    Cartesian error is therefore neither white-isotropic nor range-independent
+    (as the paper remarks): its std is ``sigma_r`` along the line of sight,
+    ``r * sigma_el`` along the elevation direction and ``r cos(el) * sigma_az``
+    across it, with ``sigma_r = max(usbl_sigma_range_min, usbl_sigma_range_rel * r)``.
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+        Source of the noise, seeded by the caller.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+
+    def sigma_range(self, r):
+        """Std of the slant range at range ``r`` (m): ``max(floor, rel * r)``."""
+        p = self.params
+        return np.maximum(p.usbl_sigma_range_min, p.usbl_sigma_range_rel * np.asarray(r, float))
+
+    def measure(self, p_rel) -> np.ndarray:
+        """Measured position of the modem in the transducer frame (eq. 38).
+
+        Parameters
+        ----------
+        p_rel : array_like, shape (3,) or (n, 3)
+            True position of the modem relative to the transducer, expressed in the
+            transducer frame (NED-aligned for a level surface vehicle), m.
+
+        Returns
+        -------
+        numpy.ndarray, same shape as ``p_rel``
+            Measured position, m.
+        """
+        p_rel = _vectors(p_rel, "p_rel")
+        x, y, z = p_rel[..., 0], p_rel[..., 1], p_rel[..., 2]
+        r = np.linalg.norm(p_rel, axis=-1)
+        az = np.arctan2(y, x)
+        el = np.arctan2(z, np.hypot(x, y))
+        n = self.rng.standard_normal(p_rel.shape)
+        par = self.params
+        r_m = r + self.sigma_range(r) * n[..., 0]
+        az_m = az + par.usbl_sigma_bearing * n[..., 1]
+        el_m = el + par.usbl_sigma_elevation * n[..., 2]
+        ce = np.cos(el_m)
+        return np.stack([r_m * ce * np.cos(az_m), r_m * ce * np.sin(az_m),
+                         r_m * np.sin(el_m)], axis=-1)
+
+
+class Gps:
+    """GPS fix of the surface vehicle (ROSV position entering eq. 20).
+
+    Independent Gaussian noise of std ``gps_sigma`` on north and east; the depth
+    component is returned unchanged (a surface vehicle floats at a known depth,
+    which is not taken from the GPS).
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+
+    def measure(self, p) -> np.ndarray:
+        """Measured world position of the surface vehicle.
+
+        Parameters
+        ----------
+        p : array_like, shape (3,) or (n, 3)
+            True position in the world NED frame, m.
+
+        Returns
+        -------
+        numpy.ndarray, same shape as ``p``
+        """
+        p = _vectors(p, "p")
+        noise = self.params.gps_sigma * self.rng.standard_normal(p.shape)
+        noise[..., 2] = 0.0
+        return p + noise
+
+
+class ModemRanging:
+    """Inter-vehicle range from the acoustic modem's time of flight (sec. 3.3.1).
+
+    ``d_meas = max(0, d + delta)``, ``delta ~ N(0, modem_sigma_range^2)``; the clip
+    at zero only matters for distances of the order of the noise. Packet losses
+    and delays are not modelled (the paper leaves them out as well).
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+
+    def measure(self, distance):
+        """Measured range.
+
+        Parameters
+        ----------
+        distance : float or array_like
+            True distance(s) between the two modems, m (>= 0).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            Measured range(s), m; a float for a scalar input.
+        """
+        d = np.asarray(distance, dtype=float)
+        if np.any(d < 0):
+            raise ValueError("distance must be >= 0")
+        out = np.maximum(0.0, d + self.params.modem_sigma_range * self.rng.standard_normal(d.shape))
+        return float(out) if out.ndim == 0 else out
+
+
+# --------------------------------------------------------------------------- IMU
+class Imu:
+    """Three-axis accelerometer, gyroscope and magnetometer (eq. 39-41).
+
+    * accelerometer (eq. 39): ``a = R^T (a_world - g_E) + b_a + delta_a`` with
+      ``g_E = [0, 0, +g]`` (NED, gravity points down). At rest ``a_world = 0`` and
+      the reading is ``R^T [0, 0, -g]``: a level vehicle reads ``-g`` along its z
+      (down) axis, i.e. the specific force of the support points up.
+    * gyroscope (eq. 40): ``w = omega_body + b_w + delta_w``.
+    * magnetometer (eq. 41): ``m = W R^T H^N + H_d + delta_m``.
+
+    The biases ``b_a`` and ``b_w`` are drawn once here, each axis from a zero-mean
+    Gaussian of std ``acc_bias_sigma`` / ``gyro_bias_sigma``. The white noises are
+    per sample: ``density * sqrt(1/dt)`` for the accelerometer and gyroscope,
+    ``mag_noise_sigma`` for the magnetometer.
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+    dt : float
+        Sampling period, s (the control period, 0.1 s in the paper).
+    g : float
+        Norm of the gravitational acceleration, m/s^2 (from the environment table).
+
+    Attributes
+    ----------
+    acc_bias, gyro_bias : numpy.ndarray, shape (3,)
+        The constant biases drawn for this unit, m/s^2 and rad/s.
+    sigma_acc, sigma_gyro, sigma_mag : float
+        Per-sample noise std of each axis.
+    g_E : numpy.ndarray, shape (3,)
+        Gravity in the world frame, ``[0, 0, g]``.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator, dt: float,
+                 g: float):
+        self.params = params
+        self.rng = rng
+        self.dt = _positive(dt, "dt")
+        self.g_E = np.array([0.0, 0.0, _positive(g, "g")])
+        self.acc_bias = params.acc_bias_sigma * rng.standard_normal(3)
+        self.gyro_bias = params.gyro_bias_sigma * rng.standard_normal(3)
+        self.sigma_acc = per_sample_sigma(params.acc_noise_density, self.dt)
+        self.sigma_gyro = per_sample_sigma(params.gyro_noise_density, self.dt)
+        self.sigma_mag = float(params.mag_noise_sigma)
+
+    def measure(self, R_wb, accel_world, omega_body):
+        """One IMU sample (eq. 39-41).
+
+        Parameters
+        ----------
+        R_wb : array_like, shape (3, 3) or (n, 3, 3)
+            True body-to-world rotation.
+        accel_world : array_like, shape (3,) or (n, 3)
+            True acceleration of the sensor in the world frame (``ddot eta_1``), m/s^2.
+        omega_body : array_like, shape (3,) or (n, 3)
+            True angular velocity in the body frame (``nu_2``), rad/s.
+
+        Returns
+        -------
+        acc : numpy.ndarray
+            Accelerometer reading, body frame, m/s^2.
+        gyro : numpy.ndarray
+            Gyroscope reading, body frame, rad/s.
+        mag : numpy.ndarray
+            Raw magnetometer reading, body frame, uT (compensate with
+            :meth:`compensate` before use).
+        """
+        R = _rotation(R_wb, "R_wb")
+        a_w = _vectors(accel_world, "accel_world")
+        w_b = _vectors(omega_body, "omega_body")
+        shape = np.broadcast_shapes(R.shape[:-1], a_w.shape, w_b.shape)
+        n = self.rng.standard_normal((3,) + shape)
+        acc = _transpose_apply(R, a_w - self.g_E) + self.acc_bias + self.sigma_acc * n[0]
+        gyro = w_b + self.gyro_bias + self.sigma_gyro * n[1]
+        h_b = _transpose_apply(R, np.broadcast_to(self.params.H_N, R.shape[:-1]))
+        mag = h_b @ self.params.W.T + self.params.H_d + self.sigma_mag * n[2]
+        return acc, gyro, mag
+
+    def compensate(self, m) -> np.ndarray:
+        """Hard/soft-iron compensation with this unit's calibration (eq. 41).
+
+        Parameters
+        ----------
+        m : array_like, shape (3,) or (n, 3)
+            Raw magnetometer readings, uT.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``W^{-1} (m - H_d)``, an estimate of ``R^T H^N``, uT.
+        """
+        return compensate_magnetometer(m, self.params.W, self.params.H_d)
+
+
+# --------------------------------------------------------------------------- attitude
+class Attitude(NamedTuple):
+    """Attitude estimate: rotation matrix and roll, pitch, yaw."""
+
+    #: Body-to-world rotation, shape (3, 3).
+    R: np.ndarray
+    #: Roll, pitch, yaw (ZYX), rad, shape (3,).
+    rpy: np.ndarray
+
+
+class MahonyFilter:
+    """Explicit nonlinear complementary filter on SO(3) (Mahony, Hamel, Pflimlin 2008).
+
+    The paper fuses the IMU readings with this filter (its ref. [41]) and then
+    models the result as truth plus noise (eq. 42, see :class:`FusedAttitude`).
+    This class implements the filter itself, in the quaternion form of Mahony et
+    al.'s explicit complementary filter with bias estimation:
+
+    .. math::
+
+        \\omega_{mes} = \\sum_i k_i\\, v_i \\times \\hat v_i, \\qquad
+        \\dot{\\hat b} = -k_I\\, \\omega_{mes}, \\qquad
+        \\dot{\\hat q} = \\tfrac12\\, \\hat q \\otimes (0,\\ \\Omega_y - \\hat b + k_P\\, \\omega_{mes})
+
+    with the measured directions ``v_i`` in the body frame and their predictions
+    ``hat v_i = hat R^T v0_i`` from the reference directions ``v0_i`` in the world
+    frame:
+
+    * gravity: ``v_1 = -a / |a|`` (the accelerometer reading negated points down,
+      eq. 39 at rest), ``v0_1 = [0, 0, 1]`` (NED down);
+    * magnetic field: ``v_2 = m / |m|`` (compensated reading), and either
+      ``v0_2 = H^N / |H^N|`` (``mag_reference="known"``, Mahony's form with a known
+      reference), or ``v0_2`` rebuilt at each step from the measurement rotated to the
+      world with the current estimate, ``h = hat R v_2``, as
+      ``[sqrt(h_x^2 + h_y^2), 0, h_z] / |h|`` (``mag_reference="horizontal"``, the
+      variant of the ``ahrs`` package: the magnetometer then corrects heading only
+      and points the estimate to magnetic north).
+
+    Discrete step of length ``dt``: the bias estimate is updated first, then the
+    quaternion is multiplied by the exact exponential of the corrected rate over
+    ``dt`` and renormalised. A vector whose reading is zero (or a ``mag`` of None)
+    is left out of ``omega_mes``.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain ``k_P``, rad/s.
+    ki : float
+        Integral gain ``k_I``, rad/s^2 (0 disables the bias estimate).
+    w_acc, w_mag : float
+        Weights ``k_1``, ``k_2`` of the gravity and magnetic directions.
+    H_N : array_like, shape (3,)
+        Earth magnetic field in the world NED frame (any unit; only its direction
+        is used, and only with ``mag_reference="known"``).
+    R0 : array_like, shape (3, 3), optional
+        Initial attitude estimate (identity if omitted); may be wrong.
+    bias0 : array_like, shape (3,), optional
+        Initial gyro-bias estimate, rad/s (zero if omitted).
+    mag_reference : {"known", "horizontal"}
+        How the magnetic reference direction is formed (see above).
+    """
+
+    def __init__(self, kp: float, ki: float, w_acc: float, w_mag: float, H_N, *,
+                 R0=None, bias0=None, mag_reference: str = "known"):
+        self.kp = _positive(kp, "kp")
+        self.ki = float(ki)
+        if not (math.isfinite(self.ki) and self.ki >= 0):
+            raise ValueError(f"ki must be a finite number >= 0, got {ki!r}")
+        self.w_acc, self.w_mag = float(w_acc), float(w_mag)
+        if not (self.w_acc >= 0 and self.w_mag >= 0):
+            raise ValueError("w_acc and w_mag must be >= 0")
+        H_N = np.asarray(H_N, dtype=float).reshape(3)
+        norm = np.linalg.norm(H_N)
+        if not norm > 0:
+            raise ValueError("H_N must be a non-zero vector")
+        self.mag_direction = H_N / norm
+        if mag_reference not in ("known", "horizontal"):
+            raise ValueError(f"mag_reference must be 'known' or 'horizontal', got {mag_reference!r}")
+        self.mag_reference = mag_reference
+        self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
+        self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
+
+    @classmethod
+    def from_parameters(cls, params: SensorParameters, **kwargs) -> "MahonyFilter":
+        """Filter with the gains, weights and ``H^N`` of ``params``.
+
+        Parameters
+        ----------
+        params : SensorParameters
+        **kwargs
+            ``R0``, ``bias0``, ``mag_reference`` as in the constructor.
+
+        Returns
+        -------
+        MahonyFilter
+        """
+        return cls(params.mahony_kp, params.mahony_ki, params.mahony_w_acc,
+                   params.mahony_w_mag, params.H_N, **kwargs)
+
+    @staticmethod
+    def attitude_from_vectors(acc, mag, H_N) -> np.ndarray:
+        """Attitude from one accelerometer and one magnetometer reading (TRIAD).
+
+        A way to start the filter close to the truth instead of from an arbitrary
+        guess: the down direction ``-acc/|acc|`` and the magnetic field are matched
+        to ``[0, 0, 1]`` and ``H^N`` in the world frame, gravity exactly and the
+        field in the plane it spans with gravity.
+
+        Parameters
+        ----------
+        acc : array_like, shape (3,)
+            Accelerometer reading at rest (or with negligible acceleration), body frame.
+        mag : array_like, shape (3,)
+            Compensated magnetometer reading, body frame.
+        H_N : array_like, shape (3,)
+            Earth magnetic field in the world NED frame.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3, 3)
+            Body-to-world rotation.
+        """
+        def triad(down, field):
+            down = down / np.linalg.norm(down)
+            east = np.cross(down, field)
+            norm = np.linalg.norm(east)
+            if not norm > 0:
+                raise ValueError("magnetic field parallel to gravity: heading undefined")
+            east /= norm
+            return np.column_stack([np.cross(east, down), east, down])
+
+        body = triad(-np.asarray(acc, dtype=float).reshape(3), np.asarray(mag, dtype=float).reshape(3))
+        world = triad(np.array([0.0, 0.0, 1.0]), np.asarray(H_N, dtype=float).reshape(3))
+        return world @ body.T
+
+    @property
+    def R(self) -> np.ndarray:
+        """Current body-to-world rotation estimate, shape (3, 3)."""
+        return quat_to_matrix(self.q)
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """Current roll, pitch, yaw estimate (ZYX), rad."""
+        return matrix_to_rpy(self.R)
+
+    def correction(self, acc, mag) -> np.ndarray:
+        """Vector-mismatch term ``omega_mes`` at the current estimate.
+
+        Parameters
+        ----------
+        acc : array_like, shape (3,)
+            Accelerometer reading, body frame (any unit).
+        mag : array_like, shape (3,) or None
+            Compensated magnetometer reading, body frame (any unit), or None.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+        """
+        R = self.R
+        omega = np.zeros(3)
+        a = np.asarray(acc, dtype=float).reshape(3)
+        na = np.linalg.norm(a)
+        if na > 0 and self.w_acc > 0:
+            v = -a / na
+            v_hat = R[2]  # R^T [0, 0, 1]
+            omega += self.w_acc * np.cross(v, v_hat)
+        if mag is not None and self.w_mag > 0:
+            m = np.asarray(mag, dtype=float).reshape(3)
+            nm = np.linalg.norm(m)
+            if nm > 0:
+                v = m / nm
+                if self.mag_reference == "known":
+                    ref = self.mag_direction
+                else:
+                    h = R @ v
+                    ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
+                v_hat = R.T @ ref
+                omega += self.w_mag * np.cross(v, v_hat)
+        return omega
+
+    def update(self, gyro, acc, mag, dt: float) -> Attitude:
+        """Advance the estimate by one sample.
+
+        Parameters
+        ----------
+        gyro : array_like, shape (3,)
+            Gyroscope reading, body frame, rad/s.
+        acc : array_like, shape (3,)
+            Accelerometer reading, body frame, m/s^2 (only its direction is used).
+        mag : array_like, shape (3,) or None
+            Compensated magnetometer reading, body frame (only its direction is used).
+        dt : float
+            Time since the previous sample, s.
+
+        Returns
+        -------
+        Attitude
+            The new estimate ``(R, rpy)``.
+        """
+        dt = _positive(dt, "dt")
+        omega_mes = self.correction(acc, mag)
+        self.bias = self.bias - self.ki * omega_mes * dt
+        rate = np.asarray(gyro, dtype=float).reshape(3) - self.bias + self.kp * omega_mes
+        angle = float(np.linalg.norm(rate)) * dt
+        if angle > 0:
+            axis = rate / np.linalg.norm(rate)
+            dq = np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * axis])
+            q = _quat_mul(self.q, dq)
+            self.q = q / np.linalg.norm(q)
+        R = self.R
+        return Attitude(R, matrix_to_rpy(R))
+
+
+class FusedAttitude:
+    """Output model of the fused attitude (eq. 42): ``eta_2 + delta``.
+
+    A cheap stand-in for running :class:`MahonyFilter`: independent Gaussian noise
+    of std ``att_sigma_roll_pitch`` on roll and pitch and ``att_sigma_yaw`` on yaw
+    (the dynamic accuracy figures of the MTi class); yaw is wrapped to (-pi, pi].
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+
+    def measure(self, rpy) -> np.ndarray:
+        """Measured roll, pitch, yaw.
+
+        Parameters
+        ----------
+        rpy : array_like, shape (3,) or (n, 3)
+            True roll, pitch, yaw (ZYX), rad.
+
+        Returns
+        -------
+        numpy.ndarray, same shape
+        """
+        rpy = _vectors(rpy, "rpy")
+        out = rpy + self.params.att_sigma_rpy * self.rng.standard_normal(rpy.shape)
+        if self.params.att_sigma_yaw > 0:
+            out[..., 2] = np.angle(np.exp(1j * out[..., 2]))
+        return out
+
+
+# --------------------------------------------------------------------------- pressure
+class PressureSensor:
+    """Digital pressure transmitter and depth estimate (eq. 43-45).
+
+    The reading is ``p = p_atm + rho g max(z, 0) + b_p + delta_p`` (eq. 43; above
+    the surface the sensor reads the atmospheric pressure). The bias ``b_p`` is
+    drawn once here. Before depths can be computed, :meth:`initialise` averages
+    ``pressure_init_samples`` readings taken at start-up at a known depth
+    ``z_known`` (at the surface, ``z_known = 0``, in the usual case) and stores the
+    atmospheric pressure as the sensor sees it, ``p_atm_hat = mean(p) - rho g
+    z_known``, which contains ``b_p``; the depth ``(p - p_atm_hat) / (rho g)``
+    (eq. 44) is then free of the bias (eq. 45), and its error is the reading noise
+    ``delta_p / (rho g)`` plus a constant start-up error of std
+    ``pressure_noise_sigma / sqrt(pressure_init_samples) / (rho g)``.
+
+    ``rho`` and ``g`` are arguments of the methods, to be taken from the project's
+    environment table.
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+
+    Attributes
+    ----------
+    bias : float
+        The constant bias ``b_p`` drawn for this unit, Pa.
+    p_atm_hat : float or None
+        Atmospheric pressure measured at start-up (None before :meth:`initialise`), Pa.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+        self.bias = float(params.pressure_bias_sigma * rng.standard_normal())
+        self.p_atm_hat: float | None = None
+
+    def measure(self, z, rho: float, g: float):
+        """Pressure reading at depth ``z`` (eq. 43).
+
+        Parameters
+        ----------
+        z : float or array_like
+            True depth of the sensor (world z, positive down), m.
+        rho : float
+            Water density, kg/m^3.
+        g : float
+            Gravitational acceleration, m/s^2.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            Pressure, Pa.
+        """
+        z = np.asarray(z, dtype=float)
+        rg = _positive(rho, "rho") * _positive(g, "g")
+        p = (self.params.p_atm + rg * np.maximum(z, 0.0) + self.bias
+             + self.params.pressure_noise_sigma * self.rng.standard_normal(z.shape))
+        return float(p) if p.ndim == 0 else p
+
+    def initialise(self, rho: float, g: float, z_known: float = 0.0) -> float:
+        """Measure the atmospheric pressure at start-up (eq. 44).
+
+        Parameters
+        ----------
+        rho : float
+            Water density, kg/m^3.
+        g : float
+            Gravitational acceleration, m/s^2.
+        z_known : float, default 0.0
+            Known depth of the sensor during the start-up readings, m (0: at the
+            surface).
+
+        Returns
+        -------
+        float
+            ``p_atm_hat``, Pa.
+        """
+        n = self.params.pressure_init_samples
+        readings = self.measure(np.full(n, float(z_known)), rho, g)
+        self.p_atm_hat = float(np.mean(readings) - rho * g * max(float(z_known), 0.0))
+        return self.p_atm_hat
+
+    def depth(self, p, rho: float, g: float):
+        """Depth from a pressure reading (eq. 44).
+
+        Parameters
+        ----------
+        p : float or array_like
+            Pressure reading(s), Pa.
+        rho : float
+            Water density, kg/m^3.
+        g : float
+            Gravitational acceleration, m/s^2.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            ``(p - p_atm_hat) / (rho g)``, m.
+        """
+        if self.p_atm_hat is None:
+            raise RuntimeError("PressureSensor.initialise must be called before depth()")
+        z = (np.asarray(p, dtype=float) - self.p_atm_hat) / (_positive(rho, "rho") * _positive(g, "g"))
+        return float(z) if z.ndim == 0 else z
+
+    def measure_depth(self, z, rho: float, g: float):
+        """Measured depth ``z + delta_z`` (eq. 45): :meth:`measure` then :meth:`depth`.
+
+        Parameters
+        ----------
+        z : float or array_like
+            True depth, m.
+        rho : float
+            Water density, kg/m^3.
+        g : float
+            Gravitational acceleration, m/s^2.
+
+        Returns
+        -------
+        float or numpy.ndarray
+            Measured depth, m.
+        """
+        return self.depth(self.measure(z, rho, g), rho, g)
+
+
+# --------------------------------------------------------------------------- echosounder
+class Echosounder:
+    """Obstacle distance vectors in the body frame, ``d_obs^V`` of eq. 22 (sec. 3.3.4).
+
+    Geometry. The paper's device is a single-beam Imagenex 852 (10 deg beam, 50 m),
+    but eq. 22 needs a full vector to each obstacle, which a fixed single beam cannot
+    give. The model is therefore an idealised scanning / multibeam head at the
+    vehicle origin looking along body x: obstacles are spheres, and an obstacle is
+    detected when the nearest point of its surface (on the line from the vehicle to
+    the centre) lies
+
+    * between ``echo_min_range`` and ``echo_max_range`` from the vehicle, and
+    * within the cone of half-angle ``echo_fov_half_angle`` about body x.
+
+    The detection decision uses the true geometry. A sphere whose nearest point is
+    outside the cone is not reported even if part of it lies inside; occlusion of
+    one obstacle by another is ignored. Setting ``echo_fov_half_angle`` to
+    ``echo_beam_width / 2`` models the bare single beam along body x.
+
+    Noise. The range gets Gaussian noise of std ``echo_sigma``. The reported
+    direction is the axis of the beam that returned the echo, and any beam whose
+    cone contains the true direction may be that one: the reported direction is
+    drawn uniformly on the spherical cap of half-angle ``echo_beam_width / 2``
+    about the true direction (uniform in solid angle, so the cosine of the angular
+    error is uniform on ``[cos(beam/2), 1]``). The angular error never exceeds half
+    the beam width; its mean is about a third of the beam width.
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.params = params
+        self.rng = rng
+
+    def ideal(self, p_vehicle, R_wb, sphere_centres, radii):
+        """Noise-free body-frame vectors to the nearest surface points and detection flags.
+
+        Parameters
+        ----------
+        p_vehicle : array_like, shape (3,)
+            Vehicle (sensor) position in the world frame, m.
+        R_wb : array_like, shape (3, 3)
+            Body-to-world rotation of the vehicle.
+        sphere_centres : array_like, shape (m, 3)
+            Obstacle centres in the world frame, m.
+        radii : array_like, shape (m,)
+            Obstacle radii, m.
+
+        Returns
+        -------
+        vectors : numpy.ndarray, shape (m, 3)
+            ``R^T (s - p)`` with ``s`` the nearest surface point of each sphere, m.
+        detected : numpy.ndarray of bool, shape (m,)
+        """
+        p = np.asarray(p_vehicle, dtype=float).reshape(3)
+        R = _rotation(R_wb, "R_wb").reshape(3, 3)
+        c = np.asarray(sphere_centres, dtype=float).reshape(-1, 3)
+        r = np.asarray(radii, dtype=float).reshape(-1)
+        if r.shape[0] != c.shape[0]:
+            raise ValueError(f"{c.shape[0]} sphere centres but {r.shape[0]} radii")
+        if np.any(r < 0):
+            raise ValueError("radii must be >= 0")
+        d_centre = (c - p) @ R  # rows R^T (c - p)
+        dist = np.linalg.norm(d_centre, axis=1)
+        safe = np.where(dist > 0, dist, 1.0)
+        u = d_centre / safe[:, None]
+        rng_surface = dist - r
+        par = self.params
+        detected = ((dist > 0) & (rng_surface >= par.echo_min_range)
+                    & (rng_surface <= par.echo_max_range)
+                    & (u[:, 0] >= math.cos(par.echo_fov_half_angle_rad)))
+        return rng_surface[:, None] * u, detected
+
+    def measure(self, p_vehicle, R_wb, sphere_centres, radii) -> np.ndarray:
+        """Measured body-frame vectors to the detected obstacles (eq. 22's ``d_obs^V``).
+
+        Parameters
+        ----------
+        p_vehicle : array_like, shape (3,)
+            Vehicle (sensor) position in the world frame, m.
+        R_wb : array_like, shape (3, 3)
+            Body-to-world rotation of the vehicle.
+        sphere_centres : array_like, shape (m, 3)
+            Obstacle centres in the world frame, m.
+        radii : array_like, shape (m,)
+            Obstacle radii, m.
+
+        Returns
+        -------
+        numpy.ndarray, shape (m, 3)
+            One row per obstacle: the measured vector from the vehicle to the
+            nearest surface point in the body frame, m, or NaN where the obstacle
+            is not detected.
+        """
+        vec, detected = self.ideal(p_vehicle, R_wb, sphere_centres, radii)
+        m = vec.shape[0]
+        out = np.full((m, 3), np.nan)
+        par = self.params
+        n_range = self.rng.standard_normal(m)
+        u_cos = self.rng.random(m)
+        u_phi = self.rng.random(m)
+        cos_half = math.cos(0.5 * par.echo_beam_width_rad)
+        for k in np.flatnonzero(detected):
+            rho = float(np.linalg.norm(vec[k]))
+            u = vec[k] / rho
+            rho_m = rho + par.echo_sigma * n_range[k]
+            if par.echo_beam_width > 0:
+                cos_t = 1.0 - u_cos[k] * (1.0 - cos_half)
+                sin_t = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+                e1, e2 = _perpendicular_basis(u)
+                phi = 2.0 * math.pi * u_phi[k]
+                u = cos_t * u + sin_t * (math.cos(phi) * e1 + math.sin(phi) * e2)
+            out[k] = rho_m * u
+        return out
+
+
+def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors completing the unit vector ``u`` to an orthonormal basis."""
+    helper = np.zeros(3)
+    helper[int(np.argmin(np.abs(u)))] = 1.0
+    e1 = np.cross(u, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(u, e1)
+
+
+# --------------------------------------------------------------------------- encoders
+class JointEncoders:
+    """Joint angle encoders: quantisation to ``encoder_resolution``.
+
+    ``q_meas = res * round(q / res)`` (error uniform on ``[-res/2, res/2]``, std
+    ``res / sqrt(12)``); a resolution of 0 returns the angles unchanged.
+
+    Parameters
+    ----------
+    params : SensorParameters
+    rng : numpy.random.Generator, optional
+        Unused (the model is deterministic); accepted for a uniform interface.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator | None = None):
+        self.params = params
+        self.rng = rng
+
+    def measure(self, q) -> np.ndarray:
+        """Measured joint angles.
+
+        Parameters
+        ----------
+        q : array_like, shape (7,) or (n, 7)
+            True joint angles, rad.
+
+        Returns
+        -------
+        numpy.ndarray, same shape
+        """
+        q = np.asarray(q, dtype=float)
+        res = self.params.encoder_resolution
+        if res == 0:
+            return q.copy()
+        return res * np.round(q / res)
