@@ -1,0 +1,975 @@
+"""Discrete controllers of one I-AUV (Conti et al., RAS 2015, sec. 3.2, Fig. 13-14, eq. 32-37).
+
+Everything here is plain numpy/scipy and holds its own state. An agent calls each ``step``
+once per control period ``dt`` (0.1 s, paper sec. 2.2) with *estimated* or *measured*
+quantities (attitude estimate, gyro rates, encoder angles); no component reads the
+multibody model.
+
+Components
+----------
+:class:`PID`
+    Discrete per-axis PID: backward-rectangle integral with clamping anti-windup,
+    derivative on the measurement or on a supplied rate (gyro), optional wrapping of
+    angle errors to (-pi, pi].
+:class:`VehicleController`
+    The vehicle controller of Fig. 13, two modes. ``'transport'``: the potential force
+    (world frame) is turned into the body frame with the estimated attitude and
+    combined with a PID on roll, pitch and yaw. ``'position'``: a 6-DOF PID on
+    ``[x, y, z, roll, pitch, yaw]`` for the approach phases. Output: a body wrench.
+:class:`ThrusterAllocator`
+    Inverts ``tau = H S`` (sec. 3.2) with thrust bounds. The torque demand has
+    priority over the force demand, see the class notes.
+:class:`ThrusterDynamics`
+    First-order lag between commanded and actual thrust, discretised exactly.
+:class:`ArmController`
+    The closed-loop inverse kinematics of Fig. 14 (eq. 32-37) with the damped
+    least-squares inverse and the manipulability gradient in the null space.
+
+Parameters of all of them come from ``params/control.csv`` (:data:`TABLE_FILE`,
+:data:`SCHEMA`, :class:`ControlParameters`).
+
+Conventions
+-----------
+Frames as in :mod:`study.parameters`: world NED, body x forward, z down; attitude as roll,
+pitch, yaw with ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (world <- body). Wrenches are
+``[F (3), M (3)]`` in the body frame about the hull centre, the reference point of
+``H``.
+
+Gain design (values in ``params/control.csv``)
+-----------------------------------------------
+The loops are tuned on a rigid body ``I theta'' = u`` per axis, at the free I-AUV: vehicle
+plus arm, rigid and added inertia, estimated from the initial grasp configuration:
+``I_d = 30, 40, 30 kg m^2`` (roll, pitch, yaw; hull plus added inertia alone is about 7.5,
+13.6, 13.1 kg m^2, the arm and its added mass add 27, 31, 19 kg m^2) and ``m_d = 350 kg``
+(150 kg hull, 83-219 kg added mass, 70 kg arm plus its added mass). With a natural
+frequency ``omega`` and damping ratio ``zeta = 1``:
+
+    kp = I omega^2,   kd = 2 zeta I omega,   ki = kp omega / 10,
+
+with ``omega = 0.5 rad/s`` for attitude and ``0.3 rad/s`` for position.
+
+* Closed-loop poles: ``-1.28 omega``, ``-0.59 omega`` and a slow ``-0.133 omega`` from the
+  integral. The set-point weight ``b = 0.75 ~ 0.1 / 0.133`` puts the prefilter zero on the
+  slow pole (:class:`PID`). That cuts the overshoot of a set-point step from about 15 % to
+  1-3 % between half and twice the design inertia.
+* Sampling: the crossover ``kd / I = 2 omega`` is more than an order of magnitude below the
+  Nyquist frequency ``pi / dt = 31 rad/s``. The zero-order hold and the 0.15 s thruster
+  lag therefore cost less than 15 degrees of phase at the design inertia. At the
+  hull-only inertia (a quarter of ``I_d``) the crossover rises to 4 rad/s and the loop
+  is still stable.
+* Heavier plants: the integral corner ``omega / 10`` keeps the Routh condition
+  ``kd kp > I ki`` true up to ``20 I_d`` (about ``15 I_d`` with the hold and the lag).
+  Coupled to the object and the other vehicles, a vehicle sees a larger inertia still.
+  There the loop stays stable only because the linear hydrodynamic damping ``d = I / T``
+  (``T = 20 s`` in ``params/hydrodynamics.csv``) grows with ``I``:
+  ``(kd + I / T) kp > I ki`` holds for every ``I`` once ``ki <= kp / T``. The attitude
+  gains sit on that bound (``ki = kp / 20``), the position gains below it.
+
+The tests check the discrete closed loop (zero-order hold, thruster lag) over that range.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+from scipy.optimize import linprog, nnls
+
+from mbs_models.arm import (
+    N_JOINTS,
+    DHTable,
+    damped_pseudoinverse,
+    forward_kinematics,
+    geometric_jacobian,
+    manipulability,
+    manipulability_gradient,
+    pose_error,
+)
+
+__all__ = [
+    "TABLE_FILE",
+    "SCHEMA",
+    "ControlParameters",
+    "wrap_angle",
+    "rotation_to_rpy",
+    "euler_rate_matrix",
+    "PID",
+    "VehicleController",
+    "ThrusterAllocator",
+    "ThrusterDynamics",
+    "ArmController",
+]
+
+#: File name of the control parameter table under ``params/``.
+TABLE_FILE = "control.csv"
+
+#: Schema of :data:`TABLE_FILE`: symbol -> (unit, rule), rules as in
+#: :func:`study.parameters.read_symbol_table`.
+SCHEMA: dict[str, tuple[str, str]] = {
+    "dt": ("s", "pos"),
+    "kp_roll": ("N m/rad", "pos"),
+    "ki_roll": ("N m/(rad s)", "nonneg"),
+    "kd_roll": ("N m s/rad", "nonneg"),
+    "kp_pitch": ("N m/rad", "pos"),
+    "ki_pitch": ("N m/(rad s)", "nonneg"),
+    "kd_pitch": ("N m s/rad", "nonneg"),
+    "kp_yaw": ("N m/rad", "pos"),
+    "ki_yaw": ("N m/(rad s)", "nonneg"),
+    "kd_yaw": ("N m s/rad", "nonneg"),
+    "att_integral_limit": ("N m", "pos"),
+    "kp_pos": ("N/m", "pos"),
+    "ki_pos": ("N/(m s)", "nonneg"),
+    "kd_pos": ("N s/m", "nonneg"),
+    "pos_integral_limit": ("N", "pos"),
+    "setpoint_weight": ("1", "pos"),
+    "clik_gain": ("1/s", "pos"),
+    "clik_damping": ("1", "nonneg"),
+    "clik_k0": ("rad^2/(m^3 s)", "nonneg"),
+    "joint_rate_limit": ("rad/s", "pos"),
+}
+
+_RULE_CHECKS = {
+    "pos": lambda v: v > 0,
+    "nonneg": lambda v: v >= 0,
+    "finite": lambda v: True,
+    "pos_int": lambda v: v >= 1 and v == int(v),
+    "sign": lambda v: v in (-1.0, 0.0, 1.0),
+}
+
+
+# ----------------------------------------------------------------------------
+# Parameters
+# ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ControlParameters:
+    """Gains and limits of the controllers of one I-AUV (``params/control.csv``).
+
+    Attributes
+    ----------
+    dt : float
+        Control period [s] (paper sec. 2.2: ``Delta t = 0.1 s``).
+    kp_roll, kp_pitch, kp_yaw : float
+        Proportional attitude gains [N m/rad].
+    ki_roll, ki_pitch, ki_yaw : float
+        Integral attitude gains [N m/(rad s)].
+    kd_roll, kd_pitch, kd_yaw : float
+        Derivative attitude gains on the gyro rates [N m s/rad].
+    att_integral_limit : float
+        Bound on the magnitude of each integral attitude torque ``ki * int(e)`` [N m].
+    kp_pos, ki_pos, kd_pos : float
+        Position PID gains of the 6-DOF approach mode, same on x, y, z [N/m, N/(m s), N s/m].
+    pos_integral_limit : float
+        Bound on the magnitude of each integral force ``ki_pos * int(e)`` [N].
+    setpoint_weight : float
+        Set-point weight ``b`` in (0, 1] of the attitude and position PIDs (see :class:`PID`).
+    clik_gain : float
+        Gain ``K`` on the pose error of the CLIK (Fig. 14) [1/s].
+    clik_damping : float
+        Damping factor ``k`` of the damped least-squares inverse (eq. 37) [1, on a
+        Jacobian in m and 1].
+    clik_k0 : float
+        Gain ``k_0`` of the manipulability gradient (eq. 35) [rad^2/(m^3 s)].
+    joint_rate_limit : float
+        Largest joint rate commanded by the CLIK [rad/s].
+    """
+
+    dt: float
+    kp_roll: float
+    ki_roll: float
+    kd_roll: float
+    kp_pitch: float
+    ki_pitch: float
+    kd_pitch: float
+    kp_yaw: float
+    ki_yaw: float
+    kd_yaw: float
+    att_integral_limit: float
+    kp_pos: float
+    ki_pos: float
+    kd_pos: float
+    pos_integral_limit: float
+    setpoint_weight: float
+    clik_gain: float
+    clik_damping: float
+    clik_k0: float
+    joint_rate_limit: float
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = float(getattr(self, f.name))
+            unit, rule = SCHEMA[f.name]
+            if not math.isfinite(value) or not _RULE_CHECKS[rule](value):
+                raise ValueError(f"ControlParameters.{f.name} = {getattr(self, f.name)!r} [{unit}] "
+                                 f"breaks rule {rule!r}")
+            object.__setattr__(self, f.name, value)
+        if self.setpoint_weight > 1.0:
+            raise ValueError(f"ControlParameters.setpoint_weight = {self.setpoint_weight} must be <= 1")
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, float]) -> "ControlParameters":
+        """Build from a mapping symbol -> value, e.g. the output of ``read_symbol_table``.
+
+        Parameters
+        ----------
+        values : Mapping[str, float]
+            Exactly the symbols of :data:`SCHEMA`.
+
+        Returns
+        -------
+        ControlParameters
+
+        Raises
+        ------
+        ValueError
+            If a symbol is missing or unknown, or a value breaks its rule.
+        """
+        missing = sorted(set(SCHEMA) - set(values))
+        extra = sorted(set(values) - set(SCHEMA))
+        if missing or extra:
+            raise ValueError(f"ControlParameters.from_values: missing symbols {missing}, "
+                             f"unknown symbols {extra}")
+        return cls(**{k: float(values[k]) for k in SCHEMA})
+
+    @classmethod
+    def from_table(cls, path=None) -> "ControlParameters":
+        """Read and validate ``params/control.csv`` (or ``path``).
+
+        Parameters
+        ----------
+        path : path-like, optional
+            Table to read; default ``study.paths.PARAMS_DIR / TABLE_FILE``.
+
+        Returns
+        -------
+        ControlParameters
+        """
+        from study.parameters import read_symbol_table
+        from study.paths import PARAMS_DIR
+
+        return cls.from_values(read_symbol_table(PARAMS_DIR / TABLE_FILE if path is None else path,
+                                                 SCHEMA))
+
+    @property
+    def kp_att(self) -> np.ndarray:
+        """Proportional attitude gains ``[roll, pitch, yaw]`` [N m/rad]."""
+        return np.array([self.kp_roll, self.kp_pitch, self.kp_yaw])
+
+    @property
+    def ki_att(self) -> np.ndarray:
+        """Integral attitude gains ``[roll, pitch, yaw]`` [N m/(rad s)]."""
+        return np.array([self.ki_roll, self.ki_pitch, self.ki_yaw])
+
+    @property
+    def kd_att(self) -> np.ndarray:
+        """Derivative attitude gains ``[roll, pitch, yaw]`` [N m s/rad]."""
+        return np.array([self.kd_roll, self.kd_pitch, self.kd_yaw])
+
+
+# ----------------------------------------------------------------------------
+# Angle helpers
+# ----------------------------------------------------------------------------
+def wrap_angle(x):
+    """Wrap angles to the interval (-pi, pi].
+
+    Parameters
+    ----------
+    x : float or array_like
+        Angles [rad].
+
+    Returns
+    -------
+    numpy.ndarray or float
+        ``x`` plus the multiple of ``2 pi`` that lands in (-pi, pi].
+    """
+    out = -((-np.asarray(x, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi)
+    return float(out) if out.ndim == 0 else out
+
+
+def rotation_to_rpy(R) -> np.ndarray:
+    """Roll, pitch, yaw of a rotation matrix, ZYX convention ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation world <- body.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        ``[roll, pitch, yaw]`` [rad], roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
+    """
+    R = np.asarray(R, dtype=float)
+    if R.shape != (3, 3):
+        raise ValueError(f"rotation_to_rpy: R must be (3, 3), got {R.shape}")
+    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    roll = math.atan2(R[2, 1], R[2, 2])
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
+
+
+def euler_rate_matrix(rpy) -> np.ndarray:
+    """Matrix ``W`` with ``omega_body = W(rpy) d(rpy)/dt`` for the ZYX convention.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (3,)
+        ``[roll, pitch, yaw]`` [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``[[1, 0, -s_th], [0, c_ph, s_ph c_th], [0, -s_ph, c_ph c_th]]``; singular at
+        pitch = +-pi/2.
+    """
+    ph, th = float(rpy[0]), float(rpy[1])
+    sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
+    return np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
+
+
+# ----------------------------------------------------------------------------
+# PID
+# ----------------------------------------------------------------------------
+class PID:
+    """Discrete PID, one independent loop per axis.
+
+    At step ``k`` with error ``e_k = r'_k - y_k`` (wrapped to (-pi, pi] if ``wrap``):
+
+        z_k = clamp(z_{k-1} + e_k dt),     |ki z_k| <= integral_limit,
+        u_k = kp e_k + ki z_k + kd (rdot_k - ydot_k),
+
+    i.e. a backward-rectangle integral (the current error already acts), clamping
+    anti-windup on the integral *torque/force* ``ki z``, and the derivative on the
+    measurement, never on the set-point, so a set-point step gives no derivative kick.
+    ``ydot`` is the supplied measured rate (e.g. a gyro) or, without one, the backward
+    difference ``(y_k - y_{k-1}) / dt`` (wrapped for angles; zero at the first step).
+
+    Set-point weighting (two-degree-of-freedom PID). ``r'`` is the set-point ``r`` passed
+    through the prefilter ``F(s) = (b kp s + ki) / (kp s + ki)``,
+
+        r' = r - (1 - b) (r - r_lp),     r_lp: r low-passed with time constant kp / ki,
+
+    which is the classic ``P on (b r - y), I on (r - y)`` form written so that it does not
+    depend on the origin of the coordinates (``r_lp`` starts at the first measurement, so
+    the first error is shaped like a set-point step). It only shapes the response to
+    set-point changes; the feedback, hence stability, is the same as with ``b = 1``. With a
+    low integral corner the error-driven integral overshoots a set-point step by 10-20 %;
+    ``b`` close to ``ki / (kp |p_slow|)``, ``p_slow`` the slowest closed-loop pole, cancels
+    that pole. Axes with ``ki = 0`` are not weighted.
+
+    Parameters
+    ----------
+    kp, ki, kd : float or array_like, shape (n,)
+        Gains per axis; ``ki = 0`` disables the integral of that axis.
+    dt : float
+        Control period [s].
+    integral_limit : float or array_like, shape (n,), default inf
+        Bound on ``|ki z|`` per axis, in output units.
+    wrap : bool, default False
+        Treat errors and measurement differences as angles.
+    setpoint_weight : float or array_like, shape (n,), default 1
+        ``b`` in (0, 1]; 1 disables the prefilter.
+    n : int, optional
+        Number of axes; default the broadcast size of the gains.
+
+    Attributes
+    ----------
+    integral : numpy.ndarray
+        The state ``z`` (integral of the error) [error unit times s].
+    p_term, i_term, d_term : numpy.ndarray
+        The three contributions of the last call of :meth:`step`.
+    """
+
+    def __init__(self, kp, ki, kd, dt: float, integral_limit=np.inf, wrap: bool = False,
+                 setpoint_weight=1.0, n: int | None = None):
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"PID: dt must be a positive number, got {dt!r}")
+        values = [np.asarray(v, dtype=float) for v in (kp, ki, kd, integral_limit, setpoint_weight)]
+        size = int(n) if n is not None else max(v.size for v in values)
+        self.kp, self.ki, self.kd, self.integral_limit, self.setpoint_weight = (
+            np.broadcast_to(v.reshape(-1) if v.ndim else v, (size,)).copy() for v in values)
+        if np.any(~((self.setpoint_weight > 0) & (self.setpoint_weight <= 1))):
+            raise ValueError("PID: setpoint_weight must be in (0, 1]")
+        if np.any(self.kp < 0) or np.any(self.ki < 0) or np.any(self.kd < 0):
+            raise ValueError("PID: gains must be >= 0")
+        if np.any(~(self.integral_limit >= 0)):
+            raise ValueError("PID: integral_limit must be >= 0")
+        self.dt = float(dt)
+        self.wrap = bool(wrap)
+        self.n = size
+        # prefilter: weight 1 - b and the exact discrete pole of the low-pass, per axis
+        active = (self.ki > 0) & (self.kp > 0) & (self.setpoint_weight < 1)
+        self._lp_weight = np.where(active, 1.0 - self.setpoint_weight, 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self._lp_gain = np.where(active, 1.0 - np.exp(-self.dt * self.ki / self.kp), 0.0)
+        self.reset()
+
+    def reset(self, integral=None) -> None:
+        """Clear the state.
+
+        Parameters
+        ----------
+        integral : array_like, shape (n,), optional
+            Initial integral state ``z`` (e.g. a trim estimate divided by ``ki``); clamped
+            to the limit. Default zero.
+        """
+        self.integral = np.zeros(self.n) if integral is None else self._clamp(
+            np.broadcast_to(np.asarray(integral, dtype=float), (self.n,)).copy())
+        self._prev = None
+        self._r_lp = None
+        self.p_term = np.zeros(self.n)
+        self.i_term = np.zeros(self.n)
+        self.d_term = np.zeros(self.n)
+
+    def _clamp(self, z: np.ndarray) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            zmax = np.where(self.ki > 0, self.integral_limit / self.ki, 0.0)
+        return np.clip(z, -zmax, zmax)
+
+    def _diff(self, a, b):
+        d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
+        return wrap_angle(d) if self.wrap else d
+
+    def step(self, setpoint, measurement, rate=None, setpoint_rate=None,
+             integrate: bool = True) -> np.ndarray:
+        """Advance one period and return the control output.
+
+        Parameters
+        ----------
+        setpoint, measurement : array_like, shape (n,)
+            Reference ``r_k`` and measured (estimated) value ``y_k``.
+        rate : array_like, shape (n,), optional
+            Measured rate ``ydot_k``; default the backward difference of ``measurement``.
+        setpoint_rate : array_like, shape (n,), optional
+            Reference rate ``rdot_k`` (feed-forward of a moving set-point); default 0.
+        integrate : bool, default True
+            False freezes the integral this step (conditional integration, e.g. while
+            the actuators are saturated).
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            ``u_k = p_term + i_term + d_term``.
+        """
+        y = np.broadcast_to(np.asarray(measurement, dtype=float), (self.n,))
+        r = np.broadcast_to(np.asarray(setpoint, dtype=float), (self.n,))
+        e = self._diff(r, y)
+        if np.any(self._lp_weight > 0):
+            if self._r_lp is None:
+                self._r_lp = y.copy()
+            lead = self._diff(r, self._r_lp)              # r - r_lp
+            e = e - self._lp_weight * lead
+            self._r_lp = self._r_lp + self._lp_gain * lead
+            if self.wrap:
+                self._r_lp = wrap_angle(self._r_lp)
+        if integrate:
+            self.integral = self._clamp(self.integral + e * self.dt)
+        if rate is None:
+            ydot = np.zeros(self.n) if self._prev is None else self._diff(y, self._prev) / self.dt
+        else:
+            ydot = np.broadcast_to(np.asarray(rate, dtype=float), (self.n,))
+        rdot = 0.0 if setpoint_rate is None else np.asarray(setpoint_rate, dtype=float)
+        self._prev = y.copy()
+        self.p_term = self.kp * e
+        self.i_term = self.ki * self.integral
+        self.d_term = self.kd * (rdot - ydot)
+        return self.p_term + self.i_term + self.d_term
+
+
+# ----------------------------------------------------------------------------
+# Vehicle controller (Fig. 13)
+# ----------------------------------------------------------------------------
+class VehicleController:
+    """Vehicle controller of Fig. 13: potential force plus attitude PID, or 6-DOF PID.
+
+    Modes
+    -----
+    ``'transport'`` (cooperative manipulation)
+        ``F_body = R_est^T F_world``: the potential force (sum of the potentials'
+        contributions, world frame) is turned into the body frame with the *estimated*
+        attitude; the moment comes from the attitude PID.
+    ``'position'`` (approach phases)
+        ``F_body = R_est^T PID_pos(p_d - p_est)`` (world-frame PID on x, y, z, derivative
+        on the estimated world velocity, or on the difference of the position estimates)
+        and the same attitude PID. Entering this mode resets the position PID.
+
+    Attitude PID: with ``e = wrap(rpy_d - rpy_est)``,
+
+        M = W(rpy_est)^-T (Kp e + Ki int(e)) - Kd omega_body,
+
+    where ``W`` (:func:`euler_rate_matrix`) maps Euler-angle rates to body rates. The
+    map ``W^-T`` turns the Euler-angle "spring" into body torques consistently
+    (``d/dt (e^T Kp e / 2) = -omega^T W^-T Kp e``), so PD alone is passive at every
+    attitude away from pitch = +-pi/2; near level ``W = I`` and each axis is an
+    independent PID. The derivative acts on the gyro rates, per body axis. The attitude
+    PID keeps its state across mode changes.
+
+    Parameters
+    ----------
+    params : ControlParameters
+        Gains, limits and ``dt``.
+
+    Attributes
+    ----------
+    attitude_pid, position_pid : PID
+    mode : str or None
+        Mode of the last step.
+    """
+
+    MODES = ("transport", "position")
+
+    def __init__(self, params: ControlParameters):
+        self.params = params
+        self.attitude_pid = PID(params.kp_att, params.ki_att, params.kd_att, params.dt,
+                                integral_limit=params.att_integral_limit, wrap=True,
+                                setpoint_weight=params.setpoint_weight)
+        self.position_pid = PID(params.kp_pos, params.ki_pos, params.kd_pos, params.dt,
+                                integral_limit=params.pos_integral_limit,
+                                setpoint_weight=params.setpoint_weight, n=3)
+        self.mode = None
+
+    def reset(self) -> None:
+        """Clear both PIDs."""
+        self.attitude_pid.reset()
+        self.position_pid.reset()
+        self.mode = None
+
+    def step(self, mode: str, R_est, omega_body_meas, *, rpy_setpoint, force_world=None,
+             position_est=None, position_setpoint=None, velocity_est=None,
+             velocity_setpoint=None, wrench_ff=None, integrate: bool = True) -> np.ndarray:
+        """Body wrench demand for one control period.
+
+        Parameters
+        ----------
+        mode : {'transport', 'position'}
+        R_est : array_like, shape (3, 3)
+            Estimated attitude, rotation world <- body.
+        omega_body_meas : array_like, shape (3,)
+            Measured angular velocity in the body frame (gyro) [rad/s].
+        rpy_setpoint : array_like, shape (3,)
+            Desired roll, pitch, yaw [rad].
+        force_world : array_like, shape (3,)
+            Potential force in the world frame [N]; required in ``'transport'``.
+        position_est, position_setpoint : array_like, shape (3,)
+            Estimated and desired world position of the hull centre [m]; required in
+            ``'position'``.
+        velocity_est : array_like, shape (3,), optional
+            Estimated world velocity [m/s] for the position derivative term.
+        velocity_setpoint : array_like, shape (3,), optional
+            World velocity of a moving position set-point [m/s]; default 0.
+        wrench_ff : array_like, shape (6,), optional
+            Body wrench added to the output (e.g. an estimate of the hydrostatic moment).
+        integrate : bool, default True
+            False freezes both integrals (e.g. when the allocator saturated last period).
+
+        Returns
+        -------
+        numpy.ndarray, shape (6,)
+            ``[F_body, M_body]`` [N, N m] about the hull centre.
+        """
+        if mode not in self.MODES:
+            raise ValueError(f"VehicleController.step: mode must be one of {self.MODES}, got {mode!r}")
+        R = np.asarray(R_est, dtype=float)
+        if R.shape != (3, 3):
+            raise ValueError(f"VehicleController.step: R_est must be (3, 3), got {R.shape}")
+        omega = np.asarray(omega_body_meas, dtype=float).reshape(3)
+        rpy = rotation_to_rpy(R)
+
+        if mode == "transport":
+            if force_world is None:
+                raise ValueError("VehicleController.step: mode 'transport' needs force_world")
+            f_world = np.asarray(force_world, dtype=float).reshape(3)
+        else:
+            if position_est is None or position_setpoint is None:
+                raise ValueError("VehicleController.step: mode 'position' needs position_est "
+                                 "and position_setpoint")
+            if self.mode != "position":
+                self.position_pid.reset()
+            f_world = self.position_pid.step(position_setpoint, position_est, rate=velocity_est,
+                                             setpoint_rate=velocity_setpoint, integrate=integrate)
+        self.mode = mode
+
+        self.attitude_pid.step(rpy_setpoint, rpy, rate=omega, integrate=integrate)
+        pid = self.attitude_pid
+        W = euler_rate_matrix(rpy)
+        moment = np.linalg.solve(W.T, pid.p_term + pid.i_term) + pid.d_term
+
+        wrench = np.concatenate([R.T @ f_world, moment])
+        if wrench_ff is not None:
+            wrench = wrench + np.asarray(wrench_ff, dtype=float).reshape(6)
+        return wrench
+
+
+# ----------------------------------------------------------------------------
+# Thruster allocation (tau = H S, sec. 3.2)
+# ----------------------------------------------------------------------------
+def _least_distance(G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+    """Shortest ``x`` with ``G x >= h`` (least-distance programming through NNLS).
+
+    Lawson & Hanson, *Solving Least Squares Problems* (1974), ch. 23: with
+    ``E = [G^T; h^T]``, ``f = e_last`` and ``u = argmin_{u>=0} ||E u - f||``, the residual
+    ``r = E u - f`` gives ``x = -r[:-1] / r[-1]``; ``r = 0`` means infeasible.
+    """
+    k = G.shape[1]
+    E = np.vstack([G.T, h[None, :]])
+    f = np.zeros(k + 1)
+    f[-1] = 1.0
+    u, _ = nnls(E, f, maxiter=50 * E.shape[1])
+    r = E @ u - f
+    if not abs(r[-1]) > 1e-12:
+        return None
+    return -r[:-1] / r[-1]
+
+
+class ThrusterAllocator:
+    """Thrust allocation ``S`` for a body wrench demand ``tau = [F; M]`` with ``tau = H S``.
+
+    Strategy (torque priority, force scaled)
+    ----------------------------------------
+    1. Unsaturated: ``S = H^+ tau`` (minimum-norm, ``H^+ = H^T (H H^T)^-1``) if every
+       ``|S_k| <= S_max,k``. Then ``H S = tau`` exactly.
+    2. Otherwise the torque is kept and the force scaled: the largest ``s`` in [0, 1] for
+       which ``[s F; M]`` can be produced within the bounds is found by a linear
+       programme over all thrust vectors (the null space of ``H``, 2-D for 8 thrusters, is
+       used, which matters in the corners: e.g. heave + roll + pitch). The thrusts are
+       then the minimum-norm ones among those producing ``[s F; M]`` within the bounds
+       (a least-distance problem in the null space of ``H``), so ``S`` is continuous at
+       the transition from case 1. The force keeps its direction and the moment is
+       reproduced exactly.
+    3. If the moment alone cannot be produced, the force is dropped and the moment scaled
+       the same way, ``[0; c M]`` with the largest ``c`` in [0, 1]: attitude control keeps
+       the whole thrust capacity and the direction of the moment is kept.
+
+    Rationale: the attitude loop is the one that cannot lose authority (a tilted vehicle
+    turns its potential force in a wrong direction), while a shortened potential force
+    only slows the vehicle along the direction the potentials ask for.
+
+    Parameters
+    ----------
+    H : array_like, shape (6, n)
+        Thruster configuration matrix, columns ``[d_k; r_k x d_k]`` (full row rank).
+    max_thrust : array_like, shape (n,)
+        Maximum magnitude of each (reversible) thrust [N].
+
+    Attributes
+    ----------
+    force_scale, torque_scale : float
+        ``s`` and ``c`` of the last allocation (1 when unsaturated).
+    saturated : bool
+        True if the last demand could not be produced exactly.
+    """
+
+    def __init__(self, H, max_thrust):
+        H = np.asarray(H, dtype=float)
+        smax = np.asarray(max_thrust, dtype=float).reshape(-1)
+        if H.ndim != 2 or H.shape[0] != 6 or smax.shape != (H.shape[1],):
+            raise ValueError(f"ThrusterAllocator: expected H (6, n) and max_thrust (n,), got "
+                             f"{H.shape} and {smax.shape}")
+        if np.any(~(smax > 0)) or not np.all(np.isfinite(H)):
+            raise ValueError("ThrusterAllocator: max_thrust must be > 0 and H finite")
+        U, sv, Vt = np.linalg.svd(H)
+        if sv[-1] <= 1e-9 * sv[0]:
+            raise ValueError("ThrusterAllocator: H must have full row rank 6")
+        self.H = H
+        self.max_thrust = smax
+        self.n = H.shape[1]
+        self.H_pinv = Vt[:6].T @ np.diag(1.0 / sv) @ U.T
+        self.null_basis = Vt[6:].T                     # (n, n - 6), orthonormal
+        self.force_scale = 1.0
+        self.torque_scale = 1.0
+        self.saturated = False
+
+    def _feasible(self, S: np.ndarray, tol: float = 1e-12) -> bool:
+        return bool(np.all(np.abs(S) <= self.max_thrust * (1.0 + tol)))
+
+    def _max_scale(self, base: np.ndarray, direction: np.ndarray):
+        """Largest ``s`` in [0, 1] with ``base + s direction`` producible; ``None`` if none."""
+        n = self.n
+        c = np.zeros(n + 1)
+        c[-1] = -1.0
+        A_eq = np.hstack([self.H, -direction[:, None]])
+        bounds = [(-m, m) for m in self.max_thrust] + [(0.0, 1.0)]
+        res = linprog(c, A_eq=A_eq, b_eq=base, bounds=bounds, method="highs")
+        if res.status != 0:
+            return None, None
+        return float(min(max(res.x[-1], 0.0), 1.0)), res.x[:n]
+
+    def _min_norm_within(self, tau: np.ndarray, S_fallback: np.ndarray) -> np.ndarray:
+        """Minimum-norm ``S`` with ``H S = tau`` and the bounds; else the fallback, clipped."""
+        S_p = self.H_pinv @ tau
+        N = self.null_basis
+        if N.shape[1] > 0:
+            G = np.vstack([N, -N])
+            h = np.concatenate([-self.max_thrust - S_p, S_p - self.max_thrust])
+            z = _least_distance(G, h)
+            if z is not None:
+                S = S_p + N @ z
+                if self._feasible(S, 1e-9):
+                    return np.clip(S, -self.max_thrust, self.max_thrust)
+        elif self._feasible(S_p, 1e-9):
+            return np.clip(S_p, -self.max_thrust, self.max_thrust)
+        S = S_fallback + self.H_pinv @ (tau - self.H @ S_fallback)
+        return np.clip(S, -self.max_thrust, self.max_thrust)
+
+    def allocate(self, tau) -> tuple[np.ndarray, np.ndarray]:
+        """Thrusts for a body wrench demand.
+
+        Parameters
+        ----------
+        tau : array_like, shape (6,)
+            Demanded ``[F; M]`` [N, N m] (body frame, about the hull centre).
+
+        Returns
+        -------
+        S : numpy.ndarray, shape (n,)
+            Thrust commands, ``|S_k| <= max_thrust_k``.
+        wrench : numpy.ndarray, shape (6,)
+            The wrench they produce, ``H S``.
+        """
+        tau = np.asarray(tau, dtype=float).reshape(6)
+        if not np.all(np.isfinite(tau)):
+            raise ValueError(f"ThrusterAllocator.allocate: non-finite demand {tau}")
+        S = self.H_pinv @ tau
+        self.force_scale = self.torque_scale = 1.0
+        self.saturated = False
+        if self._feasible(S):
+            return S, self.H @ S
+        force = np.concatenate([tau[:3], np.zeros(3)])
+        moment = np.concatenate([np.zeros(3), tau[3:]])
+        s, S_lp = self._max_scale(moment, force)
+        if s is not None:
+            target = moment + s * force
+            self.force_scale = s
+        else:
+            c, S_lp = self._max_scale(np.zeros(6), moment)
+            if c is None:                      # cannot happen: S = 0 is feasible for c = 0
+                raise RuntimeError("ThrusterAllocator: linear programme failed")
+            target = c * moment
+            self.force_scale, self.torque_scale = 0.0, c
+        S = self._min_norm_within(target, S_lp)
+        self.saturated = not (self.force_scale == 1.0 and self.torque_scale == 1.0)
+        return S, self.H @ S
+
+    __call__ = allocate
+
+
+# ----------------------------------------------------------------------------
+# Thruster dynamics
+# ----------------------------------------------------------------------------
+class ThrusterDynamics:
+    """First-order lag of each thruster, ``tau_k dS_k/dt = S_cmd,k - S_k``.
+
+    With the command held over a step ``h`` (zero-order hold), the exact update is
+
+        S <- a S + (1 - a) S_cmd,     a = exp(-h / tau_k),
+
+    so the response to a command step reaches ``1 - 1/e`` (63 %) at ``t = tau_k``
+    whatever the step. :meth:`step` accepts any ``h``, so a simulator can advance the
+    lag at its own integration step while the controller holds the command for ``dt``.
+
+    Parameters
+    ----------
+    time_constant : array_like, shape (n,)
+        ``tau_k`` [s], > 0.
+    dt : float
+        Default step [s] (the control period).
+    H : array_like, shape (6, n), optional
+        Configuration matrix, for :meth:`wrench`.
+    max_thrust : array_like, shape (n,), optional
+        If given, commands are clipped to ``+-max_thrust``.
+
+    Attributes
+    ----------
+    thrust : numpy.ndarray, shape (n,)
+        Actual thrusts ``S`` [N].
+    """
+
+    def __init__(self, time_constant, dt: float, H=None, max_thrust=None):
+        tc = np.asarray(time_constant, dtype=float).reshape(-1)
+        if np.any(~(tc > 0)):
+            raise ValueError("ThrusterDynamics: time constants must be > 0")
+        if not (dt > 0):
+            raise ValueError("ThrusterDynamics: dt must be > 0")
+        self.time_constant = tc
+        self.dt = float(dt)
+        self.H = None if H is None else np.asarray(H, dtype=float)
+        if self.H is not None and self.H.shape != (6, tc.size):
+            raise ValueError(f"ThrusterDynamics: H must be (6, {tc.size}), got {self.H.shape}")
+        self.max_thrust = None if max_thrust is None else np.asarray(max_thrust, dtype=float)
+        self.reset()
+
+    def reset(self, thrust=None) -> None:
+        """Set the actual thrusts (default zero)."""
+        self.thrust = (np.zeros(self.time_constant.size) if thrust is None
+                       else np.asarray(thrust, dtype=float).reshape(self.time_constant.size).copy())
+
+    def step(self, command, dt: float | None = None) -> np.ndarray:
+        """Advance the lag by ``dt`` (default the control period) with ``command`` held.
+
+        Parameters
+        ----------
+        command : array_like, shape (n,)
+            Commanded thrusts [N].
+        dt : float, optional
+            Step [s].
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            Actual thrusts at the end of the step.
+        """
+        h = self.dt if dt is None else float(dt)
+        cmd = np.asarray(command, dtype=float).reshape(self.time_constant.size)
+        if self.max_thrust is not None:
+            cmd = np.clip(cmd, -self.max_thrust, self.max_thrust)
+        a = np.exp(-h / self.time_constant)
+        self.thrust = a * self.thrust + (1.0 - a) * cmd
+        return self.thrust.copy()
+
+    def wrench(self) -> np.ndarray:
+        """Body wrench of the actual thrusts, ``H S_actual`` (6,)."""
+        if self.H is None:
+            raise ValueError("ThrusterDynamics.wrench: constructed without H")
+        return self.H @ self.thrust
+
+
+# ----------------------------------------------------------------------------
+# Arm controller (Fig. 14, eq. 32-37)
+# ----------------------------------------------------------------------------
+class ArmController:
+    """Closed-loop inverse kinematics of the 7-DOF arm (Fig. 14, eq. 32-37).
+
+    From the measured joints ``q`` (encoders), every period:
+
+        e     = pose_error(T_0^7(q), T_des)                        (position; rotation vector)
+        qdot  = J* (v_d + K e) + (I - J_r^+ J) k_0 (dw/dq)^T        (eq. 34, 35, 37)
+        qdot <- qdot * min(1, qdot_max / max_i |qdot_i|)
+        q_ref <- q_ref + qdot dt
+
+    with ``J = J(q)`` the geometric Jacobian in the arm base frame (eq. 29), ``J*`` its
+    damped least-squares inverse (eq. 37) and ``w`` the manipulability (eq. 36). The
+    rate limit scales the whole vector, so the direction of the joint motion is kept.
+    ``q_ref`` starts at the first measured ``q`` and is the reference of the joint servos.
+
+    Null-space projector: by default ``I - J_r^+ J`` with the exact right pseudo-inverse of
+    eq. (33), computed from the SVD as the projector onto the kernel of ``J`` (the right
+    singular vectors beyond the 6th), so that the manipulability motion does not move the
+    end-effector to first order even though the primary task uses the damped ``J*``.
+    ``nullspace='damped'`` uses ``I - J* J`` instead; it leaks ``k^2 (J J^T + k^2 I)^-1 J
+    qdot_0`` into the end-effector velocity.
+
+    Role in the transport task: ``T_des`` is the end-effector pose relative to the arm base
+    at t = 0, i.e. the grasp seen from the vehicle. The end-effector is welded to the
+    object, so the joints move only because the vehicle moves relative to the object; the
+    CLIK then drives ``q_ref`` towards a configuration that restores ``T_des`` and, in the
+    null space, maximises ``w``, keeping the servo references consistent with the measured
+    configuration. Because ``q_ref`` integrates, it acts like an integral action against
+    a sustained displacement; ``max_lead`` bounds ``|q_ref - q|`` per joint if wanted.
+
+    Parameters
+    ----------
+    dh : DHTable
+        Table 6 chain.
+    params : ControlParameters
+        ``clik_gain`` (K), ``clik_damping`` (k), ``clik_k0`` (k_0), ``joint_rate_limit``, ``dt``.
+    nullspace : {'exact', 'damped'}, default 'exact'
+    max_lead : float, optional
+        Bound on ``|q_ref,i - q_i|`` [rad]; default no bound.
+
+    Attributes
+    ----------
+    q_ref : numpy.ndarray or None
+        Current joint references.
+    error : numpy.ndarray, shape (6,)
+        Pose error of the last step.
+    w : float
+        Manipulability at the last measured ``q``.
+    """
+
+    def __init__(self, dh: DHTable, params: ControlParameters, *, nullspace: str = "exact",
+                 max_lead: float | None = None):
+        if nullspace not in ("exact", "damped"):
+            raise ValueError(f"ArmController: nullspace must be 'exact' or 'damped', got {nullspace!r}")
+        if max_lead is not None and not max_lead > 0:
+            raise ValueError("ArmController: max_lead must be > 0")
+        self.dh = dh
+        self.params = params
+        self.nullspace = nullspace
+        self.max_lead = max_lead
+        self.reset()
+
+    def reset(self, q_ref=None) -> None:
+        """Forget the state; ``q_ref`` (7,) sets the reference, default: the next measurement."""
+        self.q_ref = None if q_ref is None else np.asarray(q_ref, dtype=float).reshape(N_JOINTS).copy()
+        self.error = np.zeros(6)
+        self.w = float("nan")
+
+    def joint_rates(self, q, T_des, v_des=None) -> np.ndarray:
+        """The CLIK joint rates at ``q`` (before integration), rate limit included.
+
+        Parameters
+        ----------
+        q : array_like, shape (7,)
+            Measured joints [rad].
+        T_des : array_like, shape (4, 4)
+            Desired end-effector pose in the arm base frame.
+        v_des : array_like, shape (6,), optional
+            Desired end-effector velocity ``[v; omega]`` in the base frame; default 0.
+
+        Returns
+        -------
+        numpy.ndarray, shape (7,)
+            ``qdot`` [rad/s].
+        """
+        p = self.params
+        q = np.asarray(q, dtype=float).reshape(N_JOINTS)
+        J = geometric_jacobian(q, self.dh)
+        self.error = pose_error(forward_kinematics(q, self.dh), T_des)
+        v = p.clik_gain * self.error
+        if v_des is not None:
+            v = v + np.asarray(v_des, dtype=float).reshape(6)
+        J_star = damped_pseudoinverse(J, p.clik_damping)
+        qdot = J_star @ v
+        self.w = manipulability(q, self.dh)
+        if p.clik_k0 > 0:
+            qdot0 = p.clik_k0 * manipulability_gradient(q, self.dh)
+            if self.nullspace == "exact":
+                Vt = np.linalg.svd(J)[2]
+                Nk = Vt[6:].T
+                qdot = qdot + Nk @ (Nk.T @ qdot0)
+            else:
+                qdot = qdot + qdot0 - J_star @ (J @ qdot0)
+        peak = float(np.max(np.abs(qdot)))
+        if peak > p.joint_rate_limit:
+            qdot = qdot * (p.joint_rate_limit / peak)
+        return qdot
+
+    def step(self, q_meas, T_des, v_des=None) -> tuple[np.ndarray, np.ndarray]:
+        """Advance one control period.
+
+        Parameters
+        ----------
+        q_meas : array_like, shape (7,)
+            Measured joint angles (encoders) [rad].
+        T_des : array_like, shape (4, 4)
+            Desired end-effector pose relative to the arm base.
+        v_des : array_like, shape (6,), optional
+            Desired end-effector velocity in the base frame; default 0.
+
+        Returns
+        -------
+        q_ref : numpy.ndarray, shape (7,)
+            New joint references [rad].
+        qdot : numpy.ndarray, shape (7,)
+            The joint rates used [rad/s].
+        """
+        q = np.asarray(q_meas, dtype=float).reshape(N_JOINTS)
+        if self.q_ref is None:
+            self.q_ref = q.copy()
+        qdot = self.joint_rates(q, T_des, v_des)
+        q_ref = self.q_ref + qdot * self.params.dt
+        if self.max_lead is not None:
+            q_ref = q + np.clip(q_ref - q, -self.max_lead, self.max_lead)
+        self.q_ref = q_ref
+        return q_ref.copy(), qdot
