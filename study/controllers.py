@@ -128,6 +128,8 @@ SCHEMA: dict[str, tuple[str, str]] = {
     "clik_damping": ("1", "nonneg"),
     "clik_k0": ("rad^2/(m^3 s)", "nonneg"),
     "joint_rate_limit": ("rad/s", "pos"),
+    "weight_compensation": ("1", "nonneg"),
+    "estimator_accel_sigma": ("m/s^2", "pos"),
 }
 
 _RULE_CHECKS = {
@@ -173,6 +175,12 @@ class ControlParameters:
         Gain ``k_0`` of the manipulability gradient (eq. 35) [rad^2/(m^3 s)].
     joint_rate_limit : float
         Largest joint rate commanded by the CLIK [rad/s].
+    weight_compensation : float
+        Fraction of the carried object's known weight in water that the vehicles add as a
+        feed-forward vertical force, shared equally (0 = none, 1 = all) [1].
+    estimator_accel_sigma : float
+        Process noise of the world-position propagator between external fixes: standard
+        deviation of the unmodelled horizontal acceleration [m/s^2].
     """
 
     dt: float
@@ -195,6 +203,8 @@ class ControlParameters:
     clik_damping: float
     clik_k0: float
     joint_rate_limit: float
+    weight_compensation: float
+    estimator_accel_sigma: float
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -38,13 +38,14 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import importlib
 import io
 import math
 import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -842,6 +843,12 @@ class Parameters:
     joint_servo : JointServo
     initial : InitialConfiguration
     simulation : SimulationSettings
+    sensors : study.sensors.SensorParameters
+        ``sensors.csv`` (sec. 3.3 devices).
+    network : study.network.NetworkParameters
+        ``network.csv`` (sec. 2.2 message schedule, acoustic modem).
+    control : study.controllers.ControlParameters
+        ``control.csv`` (sec. 3.2 controllers, Delta t).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
     folder : pathlib.Path
@@ -868,6 +875,9 @@ class Parameters:
     joint_servo: JointServo
     initial: InitialConfiguration
     simulation: SimulationSettings
+    sensors: Any
+    network: Any
+    control: Any
     hydro_overrides: tuple[HydroOverride, ...]
     folder: Path
     files: tuple[str, ...]
@@ -1275,6 +1285,14 @@ def _resolve(folder: str | os.PathLike) -> Path:
 
 RULE_NAMES = tuple(_RULES)
 
+#: Tables whose schema and typed object live with the module that uses them:
+#: (Parameters field, module, class with ``from_values``); the module holds TABLE_FILE and SCHEMA.
+_EXTRA_TABLES = (
+    ("sensors", "study.sensors", "SensorParameters"),
+    ("network", "study.network", "NetworkParameters"),
+    ("control", "study.controllers", "ControlParameters"),
+)
+
 
 def read_symbol_table(path: str | os.PathLike, symbols: Mapping[str, tuple[str, str]],
                       paper_table: int | None = None) -> dict[str, float]:
@@ -1376,9 +1394,30 @@ def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
         raw[OVERRIDE_FILE] = data
         overrides = _read_overrides(opath, data, errs)
 
+    extra_values: dict[str, dict[str, float]] = {}
+    for name, module, _cls in _EXTRA_TABLES:
+        mod = importlib.import_module(module)
+        schema = _TableSchema(mod.TABLE_FILE, None, {k: _Spec(u, r) for k, (u, r) in mod.SCHEMA.items()})
+        path = root / schema.file
+        try:
+            data = path.read_bytes()
+        except FileNotFoundError:
+            errs.add(path, None, "missing file: expected a table with header "
+                     f"{','.join(HEADER)} and symbols {list(schema.symbols)}")
+            continue
+        raw[schema.file] = data
+        extra_values[name], _ = _read_table(path, data, schema, errs)
+
     derived = _cross_check(values, rows, paths, errs)
     errs.raise_if_any()
+    extra = {}
+    for name, module, cls in _EXTRA_TABLES:
+        try:
+            extra[name] = getattr(importlib.import_module(module), cls).from_values(extra_values[name])
+        except ParameterError as exc:
+            raise ParameterError(root / exc.file if not Path(exc.file).is_absolute() else exc.file,
+                                 exc.row, exc.message, symbol=exc.symbol, others=exc.problems[1:]) from None
 
     tables = _assemble(values, derived)  # every table complete: no problem was found
-    return Parameters(**tables, hydro_overrides=overrides, folder=root,
+    return Parameters(**tables, **extra, hydro_overrides=overrides, folder=root,
                       files=tuple(sorted(raw)), _digest=_digest(raw))

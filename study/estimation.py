@@ -1,0 +1,156 @@
+"""Distance estimation of the paper (sec. 2.2, Fig. 8-9, Table 4, eq. 16-22), as pure functions.
+
+Frames and symbols used here (all rotations map the second-named frame into the first):
+
+* ``R_wv``: vehicle to world, the IMU attitude (the paper's R_IMU);
+* ``R_ov``: vehicle to object, from the direct kinematics and the known grasp (the paper's R_DK):
+  the end-effector is rigid with the object, so ``T_ov = T_oe inv(T_ve)`` with ``T_oe`` the grasp
+  frame in the object frame and ``T_ve = T_vb FK(q)`` the end-effector in the vehicle frame;
+* ``p_ee_v``: end-effector position in the vehicle frame, ``d_V^V + R_vb d_DK`` (arm base offset
+  plus the direct kinematics, eq. 16 and 21).
+
+Sign readings (the printed equations mix vector directions; the physically meaningful reading is
+implemented and the difference noted here):
+
+* eq. 16: the vehicle's position in the object frame is the grasp point minus the (rotated)
+  vehicle-to-end-effector vector, ``eta_OV = d_cp - R_ov p_ee_v``; the paper writes a sum, which
+  holds with its vectors pointing from the end-effector back to the vehicle;
+* eq. 18: ``d_ij^W = R_wv R_ov^T d_ij^obj`` (object to world through the vehicle frame); the
+  paper's ``R_IMU^T R_DK^T`` is the same map with its rotations defined the other way round;
+* eq. 19: ``eta_j = eta_i - d_ij`` with ``d_ij = eta_i - eta_j`` (Table 4, I); the printed ``+``
+  would put vehicle j on the wrong side of vehicle i;
+* eq. 21: ``d_ee,v^W = eta_v - eta_ee = -R_wv p_ee_v``; the printed expression is the vector from
+  the vehicle to its end-effector, i.e. the opposite direction of the Table 4 definition;
+* eq. 22: the echosounder gives the body-frame vector from the vehicle to the nearest obstacle
+  surface point, ``s^V``; the distance vector of Table 4, IV (obstacle to vehicle) measured to the
+  surface is ``-R_wv s^V``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mbs_models import arm as arm_kin
+
+
+def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 16: the vehicle's position in the object frame and the rotation R_ov.
+
+    Parameters
+    ----------
+    q : (7,) measured joint vector [rad].
+    dh : mbs_models.arm.DHTable.
+    T_vehicle_base : (4,4) arm base in the vehicle frame (d_V^V and its rotation).
+    T_object_grasp : (4,4) end-effector (grasp) frame in the object frame (d_cp^obj, known).
+
+    Returns
+    -------
+    eta_ov : (3,) vehicle frame origin in the object frame [m].
+    R_ov : (3,3) vehicle to object rotation.
+    """
+    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    R_ov = T_object_grasp[:3, :3] @ T_ve[:3, :3].T
+    eta_ov = T_object_grasp[:3, 3] - R_ov @ T_ve[:3, 3]
+    return eta_ov, R_ov
+
+
+def end_effector_in_vehicle_frame(q, dh, T_vehicle_base) -> np.ndarray:
+    """Eq. 21 inner term: end-effector position in the vehicle frame, d_V^V + R_vb d_DK [m]."""
+    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    return T_ve[:3, 3].copy()
+
+
+def neighbour_vectors_world(eta_own_obj, eta_others_obj, R_wv, R_ov) -> np.ndarray:
+    """Eq. 17-18: d_ij^W = R_wv R_ov^T (eta_i^obj - eta_j^obj) for every neighbour j (rows)."""
+    d_obj = np.asarray(eta_own_obj, float)[None, :] - np.atleast_2d(np.asarray(eta_others_obj, float))
+    return d_obj @ (R_wv @ R_ov.T).T
+
+
+def world_position_from_fix(eta_fix_world, eta_own_obj, eta_fix_obj, R_wv, R_ov) -> np.ndarray:
+    """Eq. 19: own world position from a vehicle k's world fix and the object-frame geometry.
+
+    ``eta_own = eta_k + d_ok^W`` with ``d_ok^W = R_wv R_ov^T (eta_own^obj - eta_k^obj)``.
+    """
+    d = neighbour_vectors_world(eta_own_obj, np.asarray(eta_fix_obj, float)[None, :], R_wv, R_ov)[0]
+    return np.asarray(eta_fix_world, float) + d
+
+
+def vehicle_to_end_effector_world(p_ee_v, R_wv) -> np.ndarray:
+    """Eq. 21 with the Table 4 (III) direction: d_ee,v^W = eta_v - eta_ee = -R_wv p_ee_v."""
+    return -(R_wv @ np.asarray(p_ee_v, float))
+
+
+def obstacle_vectors_world(surface_vectors_body, R_wv) -> np.ndarray:
+    """Eq. 22 with the Table 4 (IV) direction: rows ``-R_wv s^V`` (surface point to vehicle).
+
+    NaN rows (obstacle not detected) stay NaN.
+    """
+    s = np.atleast_2d(np.asarray(surface_vectors_body, float))
+    return -(s @ R_wv.T)
+
+
+@dataclass
+class PositionPropagator:
+    """Own world position between external fixes (the propagation eq. 19 leaves open).
+
+    Choice: depth ``z`` comes from the pressure transmitter at every control period (eq. 45,
+    absolute and accurate); the horizontal position is a constant-velocity Kalman filter per axis,
+    corrected by each position fix of eq. 19 (every Delta T) and predicted in between. Between fixes
+    the swarm velocity changes slowly (the potential forces act over tens of seconds), so the
+    prediction error over Delta T stays of the order of a ``dT^2`` / 2, well inside the
+    swarm potential's dead band R. Accelerometer dead reckoning was not chosen: a 0.2 deg attitude
+    error leaks 0.03 m/s^2 of gravity into the horizontal axes, 0.4 m over 5 s.
+
+    Parameters
+    ----------
+    fix_sigma : float
+        Standard deviation of one horizontal fix [m].
+    accel_sigma : float
+        Process noise: standard deviation of the unmodelled horizontal acceleration [m/s^2].
+    """
+
+    fix_sigma: float
+    accel_sigma: float
+    x: np.ndarray | None = None          #: (2,2) rows: axis x, y; columns: position, velocity
+    P: np.ndarray | None = None          #: (2,2,2) covariance per axis
+    z: float = float("nan")
+    t: float | None = None
+
+    def predict(self, t: float) -> None:
+        if self.x is None or self.t is None:
+            self.t = t
+            return
+        dt = t - self.t
+        if dt <= 0:
+            return
+        F = np.array([[1.0, dt], [0.0, 1.0]])
+        Qn = self.accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
+        self.x = self.x @ F.T
+        self.P = F @ self.P @ F.T + Qn
+        self.t = t
+
+    def fix(self, t: float, xy) -> None:
+        """Correct with a horizontal position fix taken at time ``t`` (after predicting to ``t``)."""
+        xy = np.asarray(xy, float)
+        if self.x is None:
+            self.x = np.column_stack([xy, np.zeros(2)])
+            self.P = np.array([np.diag([self.fix_sigma ** 2, 1.0])] * 2)
+            self.t = t
+            return
+        self.predict(t)
+        Hm = np.array([1.0, 0.0])
+        for k in range(2):
+            S = Hm @ self.P[k] @ Hm + self.fix_sigma ** 2
+            K = self.P[k] @ Hm / S
+            self.x[k] = self.x[k] + K * (xy[k] - self.x[k, 0])
+            self.P[k] = self.P[k] - np.outer(K, Hm @ self.P[k])
+
+    def depth(self, z: float) -> None:
+        self.z = float(z)
+
+    def position(self) -> np.ndarray:
+        """Current estimate [x, y, z]; NaN until the first fix."""
+        if self.x is None:
+            return np.array([np.nan, np.nan, self.z])
+        return np.array([self.x[0, 0], self.x[1, 0], self.z])
