@@ -850,7 +850,7 @@ class ThrusterDynamics:
 class ArmController:
     """Closed-loop inverse kinematics of the 7-DOF arm (Fig. 14, eq. 32-37).
 
-    From the measured joints ``q`` (encoders), every period:
+    From the joint vector ``q`` (by default the integrated reference, see ``feedback``), every period:
 
         e     = pose_error(T_0^7(q), T_des)                        (position; rotation vector)
         qdot  = J* (v_d + K e) + (I - J_r^+ J) k_0 (dw/dq)^T        (eq. 34, 35, 37)
@@ -886,6 +886,14 @@ class ArmController:
     nullspace : {'exact', 'damped'}, default 'exact'
     max_lead : float, optional
         Bound on ``|q_ref,i - q_i|`` [rad]; default no bound.
+    feedback : {'reference', 'measured'}, default 'reference'
+        Which joint vector closes the CLIK loop. 'reference' is the classic CLIK of Fig. 14
+        (Siciliano): the error and the Jacobian are evaluated at the integrated reference
+        ``q_ref`` (the measured joints only initialise it), so the loop is purely kinematic and
+        the joint servos track its output. 'measured' closes it on the encoders instead; in the
+        welded four-vehicle system that puts an integrator around the compliant servo-vehicle
+        mode (about 1.6 rad/s) and was measured to grow a roll/yaw oscillation of 0.1-0.3 rad
+        within 20 s, so it is kept only for studies.
 
     Attributes
     ----------
@@ -898,7 +906,10 @@ class ArmController:
     """
 
     def __init__(self, dh: DHTable, params: ControlParameters, *, nullspace: str = "exact",
-                 max_lead: float | None = None):
+                 max_lead: float | None = None, feedback: str = "reference"):
+        if feedback not in ("reference", "measured"):
+            raise ValueError(f"ArmController: feedback must be 'reference' or 'measured', got {feedback!r}")
+        self.feedback = feedback
         if nullspace not in ("exact", "damped"):
             raise ValueError(f"ArmController: nullspace must be 'exact' or 'damped', got {nullspace!r}")
         if max_lead is not None and not max_lead > 0:
@@ -977,7 +988,7 @@ class ArmController:
         q = np.asarray(q_meas, dtype=float).reshape(N_JOINTS)
         if self.q_ref is None:
             self.q_ref = q.copy()
-        qdot = self.joint_rates(q, T_des, v_des)
+        qdot = self.joint_rates(self.q_ref if self.feedback == "reference" else q, T_des, v_des)
         q_ref = self.q_ref + qdot * self.params.dt
         if self.max_lead is not None:
             q_ref = q + np.clip(q_ref - q, -self.max_lead, self.max_lead)

@@ -1,0 +1,209 @@
+"""One I-AUV as a decentralized agent (paper sec. 2, 3.2, 3.3).
+
+An agent is built from :class:`AgentKnowledge` (what the vehicle knows a priori: its own grasp
+point, the arm, the message protocol, its gains), its own :class:`study.network.Inbox` and
+:class:`study.network.Outbox`. Each control period it receives one :class:`SensorReadings`
+(its own sensors only) and returns an :class:`AgentOutput` (thruster commands and joint
+references). It holds no reference to the multibody model, the network or any other vehicle:
+the only ways in are the readings and the inbox, the only way out is the outbox and the output.
+This is what makes the estimation decentralized by construction rather than by convention.
+
+Pipeline per period (Fig. 8, 13, 14): inbox -> attitude (Mahony, eq. 39-42) and depth (eq. 43-45)
+-> own position in the object frame (eq. 16) -> neighbour vectors (eq. 17-18) -> world position
+(eq. 19 at each relayed fix, propagated in between) and G_d (eq. 20) -> end-effector and obstacle
+vectors (eq. 21-22) -> potential forces (eq. 1-15) -> vehicle controller (Fig. 13) -> allocation
+(tau = H S) and arm CLIK (Fig. 14).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mbs_models import arm as arm_kin
+from study import estimation as est
+from study.controllers import ArmController, ThrusterAllocator, VehicleController
+from study.network import Inbox, Outbox, Schedule
+from study.potentials import PotentialForces, PotentialGains, vehicle_forces
+from study.sensors import MahonyFilter, compensate_magnetometer
+
+#: Stand-in distance vector for an obstacle the echosounder does not see: beyond any influence.
+_FAR = np.array([1e9, 0.0, 0.0])
+
+
+@dataclass(frozen=True)
+class AgentKnowledge:
+    """What vehicle ``index`` knows before the mission (never anything measured on the way).
+
+    Attributes
+    ----------
+    index, n_vehicles : int
+    dh : mbs_models.arm.DHTable
+    T_vehicle_base : (4,4) arm base in the vehicle frame (d_V^V of eq. 16).
+    T_object_grasp : (4,4) own grasp frame in the object frame (d_cp^obj of eq. 16).
+    rpy_setpoint : (3,) attitude set-point [rad], consistent with the rigid grasp.
+    gains : study.potentials.PotentialGains (Tables 1-3).
+    control : study.controllers.ControlParameters.
+    sensors : study.sensors.SensorParameters (calibration W, H_d; filter gains).
+    network : study.network.NetworkParameters (the protocol's schedule).
+    H, max_thrust : thruster allocation matrix (6,8) and limits (8,).
+    weight_feedforward : float
+        Vertical world force this vehicle adds to carry its share of the object [N] (up < 0 in NED).
+    rho, g : water density and gravity for the depth conversion.
+    n_obstacles : int, number of echosounder rows (one per obstacle track).
+    mode : 'decentralized' or 'ideal'.
+    """
+    index: int
+    n_vehicles: int
+    dh: object
+    T_vehicle_base: np.ndarray
+    T_object_grasp: np.ndarray
+    rpy_setpoint: np.ndarray
+    gains: PotentialGains
+    control: object
+    sensors: object
+    network: object
+    H: np.ndarray
+    max_thrust: np.ndarray
+    weight_feedforward: float
+    rho: float
+    g: float
+    n_obstacles: int
+    mode: str = "decentralized"
+
+
+@dataclass(frozen=True)
+class IdealDistances:
+    """True distance vectors (world frame) handed to an agent in ``estimation='ideal'`` mode."""
+    R_wv: np.ndarray
+    d_swarm: np.ndarray | None
+    d_neighbours: np.ndarray
+    d_ee: np.ndarray
+    d_obstacles: np.ndarray          #: rows obstacle surface point -> vehicle (NaN: not in range)
+
+
+@dataclass(frozen=True)
+class SensorReadings:
+    """One control period of one vehicle's own sensors."""
+    t: float
+    acc: np.ndarray
+    gyro: np.ndarray
+    mag: np.ndarray
+    pressure: float                  #: pressure transmitter [Pa] (eq. 43)
+    echo: np.ndarray                 #: (m,3) body vectors to obstacle surface points, NaN rows = not seen
+    q: np.ndarray                    #: joint encoders
+    pressure_startup: float | None = None   #: atmospheric reading taken at the surface before the dive (eq. 44)
+    ideal: IdealDistances | None = None
+
+
+@dataclass(frozen=True)
+class AgentOutput:
+    """Commands and what the agent believed when it computed them."""
+    thrust: np.ndarray               #: thruster commands S (8,) [N]
+    q_ref: np.ndarray                #: joint references (7,) [rad]
+    wrench: np.ndarray               #: achieved body wrench H S (6,)
+    saturated: bool
+    forces: PotentialForces          #: world frame [N]
+    R_est: np.ndarray
+    position_est: np.ndarray         #: own world position estimate (NaN until the first fix)
+    eta_obj: np.ndarray              #: own position in the object frame (eq. 16)
+    d_neighbours: dict = field(default_factory=dict)   #: j -> estimated d_ij^W
+
+
+class VehicleAgent:
+    """Decentralized agent of one I-AUV (see the module docstring)."""
+
+    def __init__(self, knowledge: AgentKnowledge, inbox: Inbox, outbox: Outbox):
+        k = knowledge
+        self.k = k
+        self._inbox = inbox
+        self._outbox = outbox
+        self._schedule = Schedule(k.network, k.n_vehicles)
+        self._t_prev = None
+        self._mahony = None
+        self._p_atm = None
+        self._others_obj: dict[int, np.ndarray] = {}
+        self._gd = None
+        self._prop = est.PositionPropagator(
+            fix_sigma=max(float(np.hypot(k.sensors.gps_sigma, k.sensors.usbl_sigma_range_min)), 1e-3),
+            accel_sigma=k.control.estimator_accel_sigma)
+        self._vehicle_ctrl = VehicleController(k.control)
+        self._alloc = ThrusterAllocator(k.H, k.max_thrust)
+        self._arm_ctrl = ArmController(k.dh, k.control)
+        self._T_des = None
+        self._saturated = False
+
+    # -- messages ------------------------------------------------------------------
+    def _read_inbox(self, t, R_wv, eta_obj, R_ov):
+        for m in self._inbox.pop_due(t):
+            if m.kind == "position":
+                self._others_obj[m.src] = np.array(m.payload[:3])
+            elif m.kind == "gd":
+                self._gd = np.array(m.payload[:3])
+            elif m.kind == "usbl_fix":
+                # own world fix from the surface vehicle: use it, and relay it (eq. 19)
+                fix = np.array(m.payload[:3])
+                self._prop.fix(t, fix[:2])
+                self._outbox.post("relay_fix", fix)
+            elif m.kind == "relay_fix" and m.src in self._others_obj:
+                own = est.world_position_from_fix(np.array(m.payload[:3]), eta_obj, self._others_obj[m.src],
+                                                  R_wv, R_ov)
+                self._prop.fix(t, own[:2])
+
+    # -- one control period --------------------------------------------------------------
+    def step(self, r: SensorReadings) -> AgentOutput:
+        """Process one control period's readings; return the commands."""
+        k = self.k
+        dt = k.control.dt
+        t = r.t
+        mag = compensate_magnetometer(r.mag, k.sensors.W, k.sensors.H_d)
+        if r.pressure_startup is not None:
+            self._p_atm = float(r.pressure_startup)
+        if self._p_atm is None:
+            raise RuntimeError(f"vehicle {k.index + 1}: no start-up pressure reading (eq. 44) before the first period")
+        if self._mahony is None:            # start-up: two-vector attitude
+            R0 = MahonyFilter.attitude_from_vectors(r.acc, mag, k.sensors.H_N)
+            self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0)
+        att = self._mahony.update(r.gyro, r.acc, mag, dt)
+        R_wv = att.R
+        eta_obj, R_ov = est.vehicle_in_object_frame(r.q, k.dh, k.T_vehicle_base, k.T_object_grasp)
+        p_ee_v = est.end_effector_in_vehicle_frame(r.q, k.dh, k.T_vehicle_base)
+        if self._T_des is None:             # the predefined end-effector pose: the grasp seen at t = 0
+            self._T_des = arm_kin.forward_kinematics(np.asarray(r.q, float), k.dh)
+
+        self._read_inbox(t, R_wv, eta_obj, R_ov)
+        for kind, src in self._schedule.due(self._t_prev, t):
+            if kind == "position" and src == k.index:
+                self._outbox.post("position", eta_obj)
+        self._t_prev = t
+
+        # world position: horizontal propagator + depth from pressure (eq. 45)
+        self._prop.predict(t)
+        self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
+        position = self._prop.position()
+
+        d_nb = {j: est.neighbour_vectors_world(eta_obj, e, R_wv, R_ov)[0] for j, e in self._others_obj.items()}
+        if k.mode == "ideal" and r.ideal is not None:
+            R_use = r.ideal.R_wv
+            d_swarm = r.ideal.d_swarm
+            d_neighbours = r.ideal.d_neighbours
+            d_ee = r.ideal.d_ee
+            d_obs = r.ideal.d_obstacles
+        else:
+            R_use = R_wv
+            d_swarm = None if (self._gd is None or not np.all(np.isfinite(position))) else position - self._gd
+            d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
+            d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
+            d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3) if k.n_obstacles else np.zeros((0, 3))
+        d_obs = np.where(np.isfinite(d_obs), d_obs, _FAR)
+        forces = vehicle_forces(np.zeros(3) if d_swarm is None else d_swarm, d_neighbours, d_ee, d_obs,
+                                k.gains, np.zeros(len(d_obs)))
+
+        f_world = forces.total + np.array([0.0, 0.0, k.weight_feedforward])
+        wrench = self._vehicle_ctrl.step("transport", R_use, r.gyro, rpy_setpoint=k.rpy_setpoint,
+                                         force_world=f_world, integrate=not self._saturated)
+        S, achieved = self._alloc.allocate(wrench)
+        self._saturated = bool(self._alloc.saturated)
+        q_ref, _ = self._arm_ctrl.step(r.q, self._T_des)
+        return AgentOutput(thrust=S, q_ref=q_ref, wrench=achieved, saturated=self._saturated, forces=forces,
+                           R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb)

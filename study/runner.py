@@ -1,0 +1,189 @@
+"""Scenario runner: builds the world, attaches the agents through a once-per-step hook, stores the time series.
+
+The agents run every Delta t (zero-order hold) from the model's pre-step hook; the solver keeps its
+own step. A run that diverges (solver failure, non-finite state, grasp constraint drift, absurd
+speed) stops with a message naming the time and the cause and keeps the results up to that point.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import exudyn as exu
+import pandas as pd
+
+from mbs_models.system import rotation_to_rpy
+from study.parameters import load_parameters
+from study.recorder import Recorder
+from study.scenario import Scenario, load_scenario
+from study.world import World
+
+FORCE_NAMES_FIXED = ("swarm", "polygon", "collisions", "ws", "racoll")
+
+#: Divergence guards (numerical health of a run, not physics parameters).
+MAX_GRASP_VIOLATION = 1e-3     # m: a weld drifting this far means the solver has lost the constraints
+MAX_SPEED = 20.0               # m/s: two orders of magnitude above any speed of the mission
+
+
+class SimulationDiverged(RuntimeError):
+    """Raised by :func:`run_scenario` with ``raise_on_failure=True``; carries the partial result."""
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
+@dataclass
+class RunResult:
+    """What one scenario run produced."""
+    scenario: Scenario
+    timeseries: pd.DataFrame
+    network_log: pd.DataFrame
+    bandwidth: dict
+    failure: str | None
+    simulated_time: float
+    wall_time: float
+    world: World
+
+
+def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
+    """Time-series columns (issue [paper] sec. 2 naming)."""
+    names = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(n_obstacles)] + ["total"]
+    cols = ["t"]
+    for i in range(1, n_vehicles + 1):
+        cols += [f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")]
+    cols += [f"obj_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")]
+    cols += ["gd_x", "gd_y", "gd_z"]
+    for i in range(1, n_vehicles + 1):
+        for name in names:
+            cols += [f"v{i}_f_{name}_{c}" for c in "xyz"]
+    for i in range(1, n_vehicles + 1):
+        cols += [f"v{i}_est_{c}" for c in "xyz"]
+        cols += [f"v{i}_est_roll", f"v{i}_est_pitch", f"v{i}_est_yaw"]
+        cols += [f"v{i}_dnb_err", f"v{i}_saturated", f"v{i}_thrust_max"]
+    cols += ["grasp_violation", "joint_violation"]
+    return cols
+
+
+def _row(world: World, t: float, truth: dict) -> dict:
+    n = world.n
+    row = {"t": t}
+    for i in range(n):
+        T = truth["poses"][i]
+        r, pch, y = rotation_to_rpy(T[:3, :3])
+        row.update({f"v{i+1}_x": T[0, 3], f"v{i+1}_y": T[1, 3], f"v{i+1}_z": T[2, 3],
+                    f"v{i+1}_roll": r, f"v{i+1}_pitch": pch, f"v{i+1}_yaw": y})
+    To = truth["object"]
+    r, pch, y = rotation_to_rpy(To[:3, :3])
+    row.update({"obj_x": To[0, 3], "obj_y": To[1, 3], "obj_z": To[2, 3], "obj_roll": r, "obj_pitch": pch, "obj_yaw": y})
+    gd = world.scenario.trajectory(t)
+    row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
+    for i, out in enumerate(world.outputs):
+        for name, vec in out.forces.as_dict().items():
+            if name == "object_environment":
+                continue
+            for c, v in zip("xyz", vec):
+                row[f"v{i+1}_f_{name}_{c}"] = v
+        for c, v in zip("xyz", out.position_est):
+            row[f"v{i+1}_est_{c}"] = v
+        for c, v in zip(("roll", "pitch", "yaw"), rotation_to_rpy(out.R_est)):
+            row[f"v{i+1}_est_{c}"] = v
+        p_i = truth["poses"][i][:3, 3]
+        errs = [np.linalg.norm(d - (p_i - truth["poses"][j][:3, 3])) for j, d in out.d_neighbours.items()]
+        row[f"v{i+1}_dnb_err"] = max(errs) if errs else np.nan
+        row[f"v{i+1}_saturated"] = float(out.saturated)
+        row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
+    viol = world.model.constraint_violation()
+    row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
+    row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])
+    return row
+
+
+def _health(truth: dict, row: dict) -> str | None:
+    for key in ("poses", "vel"):
+        for x in truth[key]:
+            if not np.all(np.isfinite(x)):
+                return f"non-finite vehicle {key}"
+    if not row["grasp_violation"] < MAX_GRASP_VIOLATION:
+        return f"grasp constraint violated by {row['grasp_violation']:.3g} (> {MAX_GRASP_VIOLATION} m)"
+    speed = max(np.linalg.norm(v) for v in truth["vel"])
+    if not speed < MAX_SPEED:
+        return f"vehicle speed {speed:.3g} m/s (> {MAX_SPEED} m/s)"
+    return None
+
+
+def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float | None = None,
+                 progress: bool = False, raise_on_failure: bool = False) -> RunResult:
+    """Run a named scenario (or a :class:`Scenario`) and return its stored results.
+
+    Parameters
+    ----------
+    scenario : str, path or Scenario
+    parameters : Parameters, optional (default ``load_parameters()``)
+    n_vehicles : int
+    duration : float, optional; overrides the scenario's duration [s].
+    progress : bool; print a progress line (simulated time, estimated time left) to stderr.
+    raise_on_failure : bool; raise :class:`SimulationDiverged` (with the partial result) on divergence.
+    """
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    p = load_parameters() if parameters is None else parameters
+    world = World(p, sc, n_vehicles=n_vehicles)
+    model = world.model
+    T = float(sc.duration if duration is None else duration)
+    dt = p.control.dt
+    n_ctrl = int(np.floor(T / dt + 1e-9)) + 1
+    rec = Recorder(columns(n_vehicles, len(sc.obstacles)), n_ctrl + 1)
+    state = {"next": 0.0, "k": 0, "failure": None, "h": p.simulation.step, "t_print": 0.0}
+    wall0 = time.perf_counter()
+
+    def hook(mbs, t):
+        if t + 1e-9 >= state["next"]:
+            truth = world.read_truth()
+            world.control_step(t, truth)
+            if state["k"] == 0:                       # start in equilibrium: thrusters already at their command
+                for dyn, cmd in zip(world.thrusters, world.commands):
+                    dyn.reset(cmd)
+            row = _row(world, t, truth)
+            rec.append(row)
+            cause = _health(truth, row)
+            state["k"] += 1
+            state["next"] = state["k"] * dt
+            if cause is not None:
+                state["failure"] = f"diverged at t = {t:.2f} s: {cause}"
+                return False
+            if progress and time.perf_counter() - state["t_print"] > 2.0:
+                state["t_print"] = time.perf_counter()
+                el = state["t_print"] - wall0
+                left = el * (T - t) / t if t > 0 else float("nan")
+                print(f"\r  simulated {t:7.1f} / {T:.1f} s, about {left:5.0f} s left   ", end="", file=sys.stderr)
+        world.advance_thrusters(state["h"])
+        return True
+
+    model.add_prestep(hook)
+    settings = model.simulation_settings(T)
+    model.mbs.systemData.SetTime(0.0)
+    hook(model.mbs, 0.0)                               # the first control period acts on the initial state
+    try:
+        exu.SolveDynamic(model.mbs, settings)
+    except Exception as exc:                           # the solver gave up: keep what was stored
+        if state["failure"] is None:
+            state["failure"] = f"solver failed at t = {model.mbs.systemData.GetTime():.2f} s: {exc}"
+    t_end = model.mbs.systemData.GetTime()
+    if state["failure"] is None and t_end < T - 1e-6:
+        state["failure"] = f"solver stopped at t = {t_end:.2f} s before the end ({T} s)"
+    if state["failure"] is None and state["next"] <= T + 1e-9:
+        # the last control instant (t = T) falls after the last solver step: sample it
+        truth = world.read_truth()
+        world.control_step(t_end, truth)
+        rec.append(_row(world, t_end, truth))
+    wall = time.perf_counter() - wall0
+    if progress:
+        print(file=sys.stderr)
+    result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
+                       bandwidth=world.network.bandwidth(t_end), failure=state["failure"],
+                       simulated_time=t_end, wall_time=wall, world=world)
+    if result.failure and raise_on_failure:
+        raise SimulationDiverged(result.failure, result)
+    return result

@@ -1,0 +1,153 @@
+"""The simulated world around the agents: truth, sensors, acoustic network, surface vehicle, actuators.
+
+The world is the only place that reads the multibody's true state. Once per control period
+(Delta t, zero-order hold) it samples each vehicle's own sensors from the truth, hands the
+readings to that vehicle's agent, carries the agents' and the surface vehicle's messages through
+the acoustic network, and applies the agents' commands: thruster commands through first-order
+thruster dynamics (advanced at every solver step) and joint references to the arm servos.
+"""
+from __future__ import annotations
+
+import numpy as np
+import exudyn as exu
+
+from mbs_models import build_system
+from mbs_models.system import grasp_frames, rotation_to_rpy
+from study.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
+from study.controllers import ThrusterDynamics
+from study.network import SURFACE, AcousticNetwork, Schedule
+from study.potentials import PotentialGains
+from study.sensors import Echosounder, Gps, Imu, JointEncoders, PressureSensor, Usbl
+
+OVT = exu.OutputVariableType
+
+
+class World:
+    """Truth, sensors, network and actuators of one scenario run.
+
+    Parameters
+    ----------
+    parameters : study.parameters.Parameters
+    scenario : study.scenario.Scenario
+    n_vehicles : int
+    """
+
+    def __init__(self, parameters, scenario, n_vehicles: int = 4):
+        p = parameters
+        self.p = p
+        self.scenario = scenario
+        self.n = n_vehicles
+        self.sensor_params = p.sensors if scenario.noise else p.sensors.noiseless()
+        self.model = build_system(p, n_vehicles=n_vehicles, object_position=scenario.object_position,
+                                  object_yaw=scenario.object_yaw)
+        self.dt = p.control.dt
+        rng = np.random.default_rng(scenario.seed)
+        streams = rng.spawn(5 * n_vehicles + 3)
+        sp = self.sensor_params
+        g, rho = p.environment.g, p.environment.rho_w
+        self.imu = [Imu(sp, streams[5 * i], self.dt, g) for i in range(n_vehicles)]
+        self.pressure = [PressureSensor(sp, streams[5 * i + 1]) for i in range(n_vehicles)]
+        self.echo = [Echosounder(sp, streams[5 * i + 2]) for i in range(n_vehicles)]
+        self.encoders = [JointEncoders(sp, streams[5 * i + 3]) for i in range(n_vehicles)]
+        self.gps = Gps(sp, streams[5 * n_vehicles])
+        self.usbl = Usbl(sp, streams[5 * n_vehicles + 1])
+        self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2])
+        self.schedule = Schedule(p.network, n_vehicles)
+        self.obstacle_centres = np.array([o.centre for o in scenario.obstacles]).reshape(-1, 3)
+        self.obstacle_radii = np.array([o.radius for o in scenario.obstacles])
+        self.thrusters = [ThrusterDynamics(p.thrusters.time_constant, self.dt) for _ in range(n_vehicles)]
+        self.commands = [np.zeros(p.thrusters.H.shape[1]) for _ in range(n_vehicles)]
+
+        w_obj = p.object_mass.weight_in_water(rho, g)
+        frames = grasp_frames(p)
+        gains = PotentialGains.from_parameters(p)
+        self.agents = []
+        for i in range(n_vehicles):
+            sol = self.model.initial[i]
+            knowledge = AgentKnowledge(
+                index=i, n_vehicles=n_vehicles, dh=self.model.dh, T_vehicle_base=self.model.base_in_vehicle,
+                T_object_grasp=frames[i], rpy_setpoint=rotation_to_rpy(sol.T_world_vehicle[:3, :3]),
+                gains=gains, control=p.control, sensors=sp, network=p.network, H=p.thrusters.H,
+                max_thrust=p.thrusters.max_thrust,
+                weight_feedforward=-p.control.weight_compensation * w_obj / n_vehicles,
+                rho=rho, g=g, n_obstacles=len(self.obstacle_radii), mode=scenario.estimation)
+            self.agents.append(VehicleAgent(knowledge, self.network.inbox(i), self.network.outbox(i)))
+        self.t_prev = None
+        self.outputs = [None] * n_vehicles
+        self.truth = None
+
+    # -- truth ------------------------------------------------------------------------
+    def surface_vehicle_position(self, t: float) -> np.ndarray:
+        """True ROSV position: it keeps station relative to G_d(t) (eq. 20)."""
+        return self.scenario.trajectory(t) + self.scenario.surface_offset
+
+    def read_truth(self) -> dict:
+        """True state of every vehicle and of the object at the current solver state."""
+        m = self.model
+        mbs = m.mbs
+        poses = [m.vehicle_pose(i) for i in range(self.n)]
+        acc = [np.array(mbs.GetNodeOutput(v.node, OVT.Acceleration)) for v in m.vehicles]
+        vel = [np.array(mbs.GetNodeOutput(v.node, OVT.Velocity)) for v in m.vehicles]
+        omega = [np.array(mbs.GetObjectOutputBody(v.body, OVT.AngularVelocityLocal, [0, 0, 0])) for v in m.vehicles]
+        q = [np.array([mbs.GetObjectOutput(s, OVT.Rotation) for s in a.servos]) - m.dh.theta_offset for a in m.arms]
+        ee = [m.end_effector_pose(i) for i in range(self.n)]
+        return {"poses": poses, "acc": acc, "vel": vel, "omega": omega, "q": q, "ee": ee,
+                "object": m.body_pose(m.object_body)}
+
+    def ideal_distances(self, truth, i, t) -> IdealDistances:
+        """True distance vectors of Table 4 for vehicle i (the ``estimation='ideal'`` input)."""
+        p_i = truth["poses"][i][:3, 3]
+        others = np.array([truth["poses"][j][:3, 3] for j in range(self.n) if j != i]).reshape(-1, 3)
+        d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
+        for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
+            v = p_i - c
+            dist = np.linalg.norm(v)
+            if dist - r <= self.sensor_params.echo_max_range:
+                d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
+        return IdealDistances(R_wv=truth["poses"][i][:3, :3], d_swarm=p_i - self.scenario.trajectory(t),
+                              d_neighbours=p_i[None, :] - others, d_ee=p_i - truth["ee"][i][:3, 3],
+                              d_obstacles=d_obs)
+
+    # -- one control period -------------------------------------------------------------
+    def control_step(self, t: float, truth: dict) -> None:
+        """Sensors -> agents -> network -> commands, at time t (zero-order hold until the next)."""
+        p = self.p
+        g, rho = p.environment.g, p.environment.rho_w
+        first = self.t_prev is None
+        for i, agent in enumerate(self.agents):
+            T = truth["poses"][i]
+            R, pos = T[:3, :3], T[:3, 3]
+            acc, gyro, mag = self.imu[i].measure(R, truth["acc"][i], truth["omega"][i])
+            echo = (self.echo[i].measure(pos, R, self.obstacle_centres, self.obstacle_radii)
+                    if len(self.obstacle_radii) else np.zeros((0, 3)))
+            readings = SensorReadings(
+                t=t, acc=acc, gyro=gyro, mag=mag, pressure=self.pressure[i].measure(pos[2], rho, g), echo=echo,
+                q=self.encoders[i].measure(truth["q"][i]),
+                pressure_startup=self.pressure[i].initialise(rho, g, 0.0) if first else None,
+                ideal=self.ideal_distances(truth, i, t) if self.scenario.estimation == "ideal" else None)
+            out = agent.step(readings)
+            self.outputs[i] = out
+            self.commands[i] = out.thrust
+            self.model.set_joint_references(i, out.q_ref)
+
+        positions = np.vstack([truth["poses"][i][:3, 3] for i in range(self.n)] + [self.surface_vehicle_position(t)])
+        for ev in self.schedule.due(self.t_prev, t):
+            if ev[0] == "usbl_fix":
+                k = p.network.usbl_index
+                rosv_meas = self.gps.measure(positions[-1])
+                fix = rosv_meas + self.usbl.measure(positions[k] - positions[-1])
+                self.network.send(t, SURFACE, k, "usbl_fix", fix, positions)
+            elif ev[0] == "gd":
+                gd = self.gps.measure(positions[-1]) - self.scenario.surface_offset      # eq. 20
+                self.network.send(t, SURFACE, None, "gd", gd, positions)
+        self.network.flush(t, positions)
+        self.t_prev = t
+        self.truth = truth
+
+    def advance_thrusters(self, h: float) -> None:
+        """Advance the first-order thruster dynamics over one solver step and apply the wrench."""
+        H = self.p.thrusters.H
+        for i, dyn in enumerate(self.thrusters):
+            S = dyn.step(self.commands[i], h)
+            w = H @ S
+            self.model.set_thrust(i, w[:3], w[3:])
