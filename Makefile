@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench reproduce demo clean
+.PHONY: help install test test-fast bench run reproduce clean
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -27,6 +27,9 @@ test-fast: $(STAMP) ## run the tests without the multibody simulations marked sl
 
 bench: $(STAMP) ## benchmark: real-time factors with and without hydrodynamics -> reports/bench/core.json
 	$(PY) -m study bench
+
+run: $(STAMP) ## run one scenario: make run SCENARIO=hold -> reports/runs/SCENARIO/
+	$(PY) -m study run --scenario $(or $(SCENARIO),hold)
 
 reproduce: $(STAMP) ## the main job (for now a short demonstration run of the model) -> reports/demo/
 	MPLBACKEND=Agg $(PY) -m study reproduce

@@ -4,6 +4,7 @@ Commands
 --------
 params     validate the parameter tables and print a summary
 bench      speed benchmark of the core model (writes reports/bench/core.json)
+run        run a named scenario and store its time series (reports/runs/NAME/)
 reproduce  the main job; until the paper scenario lands, a short demonstration of the model
 """
 from __future__ import annotations
@@ -35,11 +36,15 @@ def main(argv=None) -> int:
     sp.add_argument("--folder", default="params")
     sb = sub.add_parser("bench", help="real-time factors with and without hydrodynamics")
     sb.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
+    su = sub.add_parser("run", help="run a named scenario (params/scenarios/NAME.toml) -> reports/runs/NAME/")
+    su.add_argument("--scenario", default="hold")
+    su.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
     sr = sub.add_parser("reproduce", help="the main job (for now: a demonstration of the model)")
     sr.add_argument("--duration", type=float, default=20.0)
     args = parser.parse_args(argv)
 
     from study.parameters import ParameterError, load_parameters
+    from study.scenario import ScenarioError
     try:
         if args.command == "params":
             p = load_parameters(args.folder)
@@ -48,10 +53,16 @@ def main(argv=None) -> int:
         elif args.command == "bench":
             from study import bench
             bench.run(duration=args.duration)
+        elif args.command == "run":
+            from study import runner
+            runner.run_and_write(args.scenario, duration=args.duration)
         elif args.command == "reproduce":
             from study import demo
             demo.run(duration=args.duration)
     except ParameterError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except ScenarioError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

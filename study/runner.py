@@ -20,6 +20,8 @@ from study.recorder import Recorder
 from study.scenario import Scenario, load_scenario
 from study.world import World
 
+OVT = exu.OutputVariableType
+
 FORCE_NAMES_FIXED = ("swarm", "polygon", "collisions", "ws", "racoll")
 
 #: Divergence guards (numerical health of a run, not physics parameters).
@@ -62,7 +64,7 @@ def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
     for i in range(1, n_vehicles + 1):
         cols += [f"v{i}_est_{c}" for c in "xyz"]
         cols += [f"v{i}_est_roll", f"v{i}_est_pitch", f"v{i}_est_yaw"]
-        cols += [f"v{i}_dnb_err", f"v{i}_saturated", f"v{i}_thrust_max"]
+        cols += [f"v{i}_dnb_err", f"v{i}_saturated", f"v{i}_thrust_max", f"v{i}_grasp_force", f"v{i}_grasp_torque"]
     cols += ["grasp_violation", "joint_violation"]
     return cols
 
@@ -95,6 +97,9 @@ def _row(world: World, t: float, truth: dict) -> dict:
         row[f"v{i+1}_dnb_err"] = max(errs) if errs else np.nan
         row[f"v{i+1}_saturated"] = float(out.saturated)
         row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
+        weld = world.model.grasp_joints[i]
+        row[f"v{i+1}_grasp_force"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.ForceLocal)))
+        row[f"v{i+1}_grasp_torque"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.TorqueLocal)))
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
     row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])
@@ -152,8 +157,9 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
             state["next"] = state["k"] * dt
             if cause is not None:
                 state["failure"] = f"diverged at t = {t:.2f} s: {cause}"
-                return False
-            if progress and time.perf_counter() - state["t_print"] > 2.0:
+                # a pre-step function returning False does not stop Exudyn; an exception does
+                raise RuntimeError(state["failure"])
+            if progress and t > 0 and time.perf_counter() - state["t_print"] > 2.0:
                 state["t_print"] = time.perf_counter()
                 el = state["t_print"] - wall0
                 left = el * (T - t) / t if t > 0 else float("nan")
@@ -163,9 +169,8 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
 
     model.add_prestep(hook)
     settings = model.simulation_settings(T)
-    model.mbs.systemData.SetTime(0.0)
-    hook(model.mbs, 0.0)                               # the first control period acts on the initial state
     try:
+        hook(model.mbs, 0.0)                           # the first control period acts on the initial state
         exu.SolveDynamic(model.mbs, settings)
     except Exception as exc:                           # the solver gave up: keep what was stored
         if state["failure"] is None:
@@ -186,4 +191,34 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
                        simulated_time=t_end, wall_time=wall, world=world)
     if result.failure and raise_on_failure:
         raise SimulationDiverged(result.failure, result)
+    return result
+
+
+def run_and_write(scenario, duration: float | None = None, parameters=None) -> RunResult:
+    """Run a scenario with a progress line and write ``reports/runs/<name>/``.
+
+    Files: ``timeseries.csv`` (control rate), ``network_log.csv`` (every send, delivery and loss),
+    ``summary.json`` (outcome, timing, acoustic load). A diverged run writes what it has and says so.
+    """
+    import json
+    from study.paths import REPORTS_DIR
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    p = load_parameters() if parameters is None else parameters
+    print(f"scenario '{sc.name}': {sc.description}")
+    result = run_scenario(sc, parameters=p, duration=duration, progress=True)
+    out = REPORTS_DIR / "runs" / sc.name
+    out.mkdir(parents=True, exist_ok=True)
+    result.timeseries.to_csv(out / "timeseries.csv", index=False)
+    result.network_log.to_csv(out / "network_log.csv", index=False)
+    summary = {
+        "scenario": sc.name, "failure": result.failure, "simulated_time": result.simulated_time,
+        "wall_time": result.wall_time, "real_time_factor": result.simulated_time / result.wall_time,
+        "acoustic_bytes_per_second": {("surface" if k < 0 else f"vehicle{k + 1}"): {"sent": b.sent, "received": b.received}
+                                      for k, b in result.bandwidth.items()},
+        "parameters_sha256": p.digest(), "seed": sc.seed, "estimation": sc.estimation, "noise": sc.noise,
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    status = "completed" if result.failure is None else f"STOPPED: {result.failure}"
+    print(f"  {status}; {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s wall")
+    print(f"  files: {out / 'timeseries.csv'}, {out / 'network_log.csv'}, {out / 'summary.json'}")
     return result

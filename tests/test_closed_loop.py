@@ -49,3 +49,26 @@ def test_estimation_errors_bounded_with_noise(hold_run):
         assert pos.max() < 4.0, f"vehicle {i}: horizontal position error {pos.max():.2f} m"
         z = (df[f"v{i}_est_z"] - df[f"v{i}_z"]).abs().max()
         assert z < 0.2, f"vehicle {i}: depth error {z:.3f} m (pressure noise 300 Pa ~ 0.03 m)"
+
+
+def test_diverging_run_stops_with_time_and_cause_and_keeps_partial_results(params, monkeypatch):
+    import study.runner as runner
+    monkeypatch.setattr(runner, "MAX_SPEED", 1e-9)           # any motion now counts as divergence
+    r = runner.run_scenario("hold", parameters=params, duration=5.0)
+    assert r.failure is not None and "t = " in r.failure and "speed" in r.failure, f"failure message: {r.failure}"
+    assert 1 <= len(r.timeseries) < 50, f"partial results: {len(r.timeseries)} rows"
+    assert r.simulated_time < 1.0, "the run must stop at the first unhealthy control period"
+    with pytest.raises(runner.SimulationDiverged) as info:
+        runner.run_scenario("hold", parameters=params, duration=5.0, raise_on_failure=True)
+    assert len(info.value.result.timeseries) >= 1, "the exception carries the partial results"
+
+
+def test_ideal_estimation_mode_runs_on_true_distance_vectors(params):
+    import dataclasses
+    from study.scenario import load_scenario
+    sc = dataclasses.replace(load_scenario("hold"), estimation="ideal")
+    r = run_scenario(sc, parameters=params, duration=3.0)
+    assert r.failure is None, r.failure
+    agent = r.world.agents[0]
+    assert agent.k.mode == "ideal", "scenario estimation mode must reach the agents"
+    assert r.timeseries.grasp_violation.max() < 1e-8
