@@ -141,14 +141,14 @@ class VehicleAgent:
             elif m.kind == "gd":
                 self._gd = np.array(m.payload[:3])
             elif m.kind == "usbl_fix":
-                # own world fix from the surface vehicle: use it, and relay it (eq. 19)
-                fix = np.array(m.payload[:3])
-                self._prop.fix(t, fix[:2])
-                self._outbox.post("relay_fix", fix)
+                # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it (eq. 19)
+                fix, t_fix = np.array(m.payload[:3]), float(m.payload[3])
+                self._prop.fix(t, fix[:2], t_meas=t_fix)
+                self._outbox.post("relay_fix", np.append(fix, t_fix))
             elif m.kind == "relay_fix" and m.src in self._others_obj:
                 own = est.world_position_from_fix(np.array(m.payload[:3]), eta_obj, self._others_obj[m.src],
                                                   R_wv, R_ov)
-                self._prop.fix(t, own[:2])
+                self._prop.fix(t, own[:2], t_meas=float(m.payload[3]))
 
     # -- one control period --------------------------------------------------------------
     def step(self, r: SensorReadings) -> AgentOutput:
@@ -178,7 +178,8 @@ class VehicleAgent:
         self._t_prev = t
 
         # world position: horizontal propagator + depth from pressure (eq. 45)
-        self._prop.predict(t)
+        accel_world = R_wv @ np.asarray(r.acc, float) + np.array([0.0, 0.0, k.g])   # eq. 39 inverted
+        self._prop.predict(t, accel_world[:2])
         self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
         position = self._prop.position()
 

@@ -95,12 +95,14 @@ class PositionPropagator:
     """Own world position between external fixes (the propagation eq. 19 leaves open).
 
     Choice: depth ``z`` comes from the pressure transmitter at every control period (eq. 45,
-    absolute and accurate); the horizontal position is a constant-velocity Kalman filter per axis,
-    corrected by each position fix of eq. 19 (every Delta T) and predicted in between. Between fixes
-    the swarm velocity changes slowly (the potential forces act over tens of seconds), so the
-    prediction error over Delta T stays of the order of a ``dT^2`` / 2, well inside the
-    swarm potential's dead band R. Accelerometer dead reckoning was not chosen: a 0.2 deg attitude
-    error leaks 0.03 m/s^2 of gravity into the horizontal axes, 0.4 m over 5 s.
+    absolute and accurate); the horizontal position is a Kalman filter per axis (position and
+    velocity) driven by the IMU: the accelerometer's specific force rotated to the world frame by
+    the filter attitude plus gravity (eq. 39 inverted) is the input of the prediction, and every
+    position fix of eq. 19 (each Delta T) corrects it. Accelerometer noise and bias and the
+    gravity leaking through the attitude error (about 1e-3 rad -> 0.01 m/s^2) form the process
+    noise ``accel_sigma``. A constant-velocity model without the accelerometer was tried first:
+    with fixes of about 1 m noise every 5 s its velocity estimate was poor, and the swarm force
+    (quadratic in the distance to G_d) then jumped by hundreds of newtons between fixes.
 
     Parameters
     ----------
@@ -117,7 +119,8 @@ class PositionPropagator:
     z: float = float("nan")
     t: float | None = None
 
-    def predict(self, t: float) -> None:
+    def predict(self, t: float, accel_xy=None) -> None:
+        """Propagate to time ``t`` with the world horizontal acceleration ``accel_xy`` (held since the last call)."""
         if self.x is None or self.t is None:
             self.t = t
             return
@@ -127,23 +130,33 @@ class PositionPropagator:
         F = np.array([[1.0, dt], [0.0, 1.0]])
         Qn = self.accel_sigma ** 2 * np.array([[dt ** 4 / 4, dt ** 3 / 2], [dt ** 3 / 2, dt ** 2]])
         self.x = self.x @ F.T
+        if accel_xy is not None:
+            a = np.asarray(accel_xy, float)
+            self.x[:, 0] += 0.5 * dt * dt * a
+            self.x[:, 1] += dt * a
         self.P = F @ self.P @ F.T + Qn
         self.t = t
 
-    def fix(self, t: float, xy) -> None:
-        """Correct with a horizontal position fix taken at time ``t`` (after predicting to ``t``)."""
+    def fix(self, t: float, xy, t_meas: float | None = None) -> None:
+        """Correct with a horizontal position fix taken at ``t_meas`` (default ``t``), received at ``t``.
+
+        An acoustic fix arrives late (travel, processing, relay: about 0.4-0.8 s). It is applied
+        to the current state through the measurement model ``p(t_meas) = p(t) - v(t) (t - t_meas)``,
+        so a moving vehicle does not take an old position for its present one.
+        """
         xy = np.asarray(xy, float)
+        lag = 0.0 if t_meas is None else max(float(t - t_meas), 0.0)
         if self.x is None:
             self.x = np.column_stack([xy, np.zeros(2)])
             self.P = np.array([np.diag([self.fix_sigma ** 2, 1.0])] * 2)
             self.t = t
             return
         self.predict(t)
-        Hm = np.array([1.0, 0.0])
+        Hm = np.array([1.0, -lag])
         for k in range(2):
             S = Hm @ self.P[k] @ Hm + self.fix_sigma ** 2
             K = self.P[k] @ Hm / S
-            self.x[k] = self.x[k] + K * (xy[k] - self.x[k, 0])
+            self.x[k] = self.x[k] + K * (xy[k] - Hm @ self.x[k])
             self.P[k] = self.P[k] - np.outer(K, Hm @ self.P[k])
 
     def depth(self, z: float) -> None:

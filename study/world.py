@@ -136,7 +136,7 @@ class World:
                 k = p.network.usbl_index
                 rosv_meas = self.gps.measure(positions[-1])
                 fix = rosv_meas + self.usbl.measure(positions[k] - positions[-1])
-                self.network.send(t, SURFACE, k, "usbl_fix", fix, positions)
+                self.network.send(t, SURFACE, k, "usbl_fix", np.append(fix, t), positions)
             elif ev[0] == "gd":
                 gd = self.gps.measure(positions[-1]) - self.scenario.surface_offset      # eq. 20
                 self.network.send(t, SURFACE, None, "gd", gd, positions)

@@ -33,7 +33,8 @@ from study.parameters import read_symbol_table, rpy_to_matrix
 from study.paths import PARAMS_DIR
 
 # Design plant of the gains (see the module docstring and params/control.csv).
-DESIGN_INERTIA = np.array([30.0, 40.0, 30.0])   # free I-AUV roll, pitch, yaw incl. arm and added [kg m^2]
+DESIGN_INERTIA = np.array([400.0, 400.0, 400.0])  # attitude design: per-vehicle share of the welded assembly [kg m^2]
+FREE_IAUV_INERTIA = np.array([30.0, 40.0, 30.0])  # one I-AUV alone (hull, arm, added), the lightest case [kg m^2]
 DESIGN_MASS = 350.0                              # free I-AUV incl. arm and added mass [kg]
 HYDRO_TIME_CONSTANT = 20.0                       # params/hydrodynamics.csv linear_damping_time_constant [s]
 
@@ -78,7 +79,7 @@ def test_from_values_rejects_bad_input(ctrl):
 
 
 def test_gains_follow_the_stated_design(ctrl):
-    """kp = I w^2, kd = 2 I w, ki = kp w / 10 with w = 0.5 rad/s (attitude), 0.3 rad/s (position)."""
+    """kp = I w^2, kd = 2 I w, ki = kp w / 10 with w = 0.5 rad/s (attitude, I = assembly share), 0.3 rad/s (position)."""
     w = 0.5
     np.testing.assert_allclose(ctrl.kp_att, DESIGN_INERTIA * w**2)
     np.testing.assert_allclose(ctrl.kd_att, 2.0 * DESIGN_INERTIA * w)
@@ -195,15 +196,15 @@ def _closed_loop_matrix(pid: PID, inertia: float, damping: float, tau_thruster: 
 
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_attitude_loop_discrete_stability_over_inertia_range(ctrl, params, axis):
-    """Spectral radius < 1 at dt with ZOH and thruster lag: hull alone (0.25 I_d)
-    undamped up to 15 I_d, and up to 300 I_d (the coupled formation) with the linear hydrodynamic damping."""
+    """Spectral radius < 1 at dt with ZOH and thruster lag: from a free I-AUV (the lightest case)
+    undamped up to 15 I_d, and up to 300 I_d with the linear hydrodynamic damping."""
     # no set-point weight here: the prefilter acts on the set-point only, the feedback map is the same
     pid = PID(ctrl.kp_att[axis], ctrl.ki_att[axis], ctrl.kd_att[axis], ctrl.dt, n=1)
     tau = float(np.max(params.thrusters.time_constant))
-    for factor in (0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0):
+    for factor in (FREE_IAUV_INERTIA[axis] / DESIGN_INERTIA[axis], 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0):
         F = _closed_loop_matrix(pid, DESIGN_INERTIA[axis] * factor, 0.0, tau)
         assert np.max(np.abs(np.linalg.eigvals(F))) < 1.0 - 1e-5, factor
-    for factor in (0.25, 1.0, 10.0, 50.0, 100.0, 300.0):
+    for factor in (FREE_IAUV_INERTIA[axis] / DESIGN_INERTIA[axis], 0.25, 1.0, 10.0, 50.0, 100.0, 300.0):
         inertia = DESIGN_INERTIA[axis] * factor
         F = _closed_loop_matrix(pid, inertia, inertia / HYDRO_TIME_CONSTANT, tau)
         assert np.max(np.abs(np.linalg.eigvals(F))) < 1.0, factor

@@ -131,7 +131,8 @@ def test_from_values_rejects_bad_tables(sp):
 def test_loader_names_file_and_row(tmp_path):
     text = (PARAMS_DIR / TABLE_FILE).read_text(encoding="utf-8")
     bad = tmp_path / TABLE_FILE
-    bad.write_text(text.replace("gps_sigma,1.0,m,", "gps_sigma,1.0,km,"), encoding="utf-8")
+    import re
+    bad.write_text(re.sub(r"^gps_sigma,([^,]*),m,", r"gps_sigma,\1,km,", text, flags=re.M), encoding="utf-8")
     with pytest.raises(ParameterError, match=r"sensors\.csv.*row .*gps_sigma"):
         read_symbol_table(bad, SCHEMA)
 
@@ -493,7 +494,9 @@ def test_pressure_depth_bias_cancels_and_noise_matches(sp, env):
 # echosounder
 # ----------------------------------------------------------------------------
 def test_echosounder_geometry_noise_off(sp):
-    es = Echosounder(sp.noiseless(), np.random.default_rng(61))
+    import dataclasses
+    # the cone logic with a 60 deg half-angle (a forward-looking head); the shipped table scans 360 deg
+    es = Echosounder(dataclasses.replace(sp.noiseless(), echo_fov_half_angle=60.0), np.random.default_rng(61))
     p = np.array([5.0, -3.0, 20.0])
     R = rpy_to_matrix([0.1, -0.05, 0.8])
     fwd, left = R[:, 0], R[:, 1]
