@@ -31,8 +31,8 @@ bench: $(STAMP) ## benchmark: real-time factors with and without hydrodynamics -
 run: $(STAMP) ## run one scenario: make run SCENARIO=hold -> reports/runs/SCENARIO/
 	$(PY) -m study run --scenario $(or $(SCENARIO),hold)
 
-reproduce: $(STAMP) ## the main job (for now a short demonstration run of the model) -> reports/demo/
-	MPLBACKEND=Agg $(PY) -m study reproduce
+reproduce: $(STAMP) ## the main job: the paper scenario end to end -> reports/paper/, reports/figures/
+	MPLBACKEND=Agg $(PY) -m study reproduce --scenario $(or $(SCENARIO),paper)
 
 clean: ## remove generated outputs under reports/ (keeps reports/README.md)
 	find reports -mindepth 1 ! -name README.md -exec rm -rf {} +

@@ -108,6 +108,8 @@ class AgentOutput:
     position_est: np.ndarray         #: own world position estimate (NaN until the first fix)
     eta_obj: np.ndarray              #: own position in the object frame (eq. 16)
     d_neighbours: dict = field(default_factory=dict)   #: j -> estimated d_ij^W
+    d_ee: np.ndarray | None = None       #: estimated eta_v - eta_ee (eq. 21), world frame
+    d_obstacles: np.ndarray | None = None   #: estimated surface point -> vehicle rows (eq. 22), NaN = not seen
 
 
 class VehicleAgent:
@@ -196,6 +198,7 @@ class VehicleAgent:
             d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
             d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
             d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3) if k.n_obstacles else np.zeros((0, 3))
+        d_obs_est = d_obs.copy()
         d_obs = np.where(np.isfinite(d_obs), d_obs, _FAR)
         forces = vehicle_forces(np.zeros(3) if d_swarm is None else d_swarm, d_neighbours, d_ee, d_obs,
                                 k.gains, np.zeros(len(d_obs)))
@@ -207,4 +210,5 @@ class VehicleAgent:
         self._saturated = bool(self._alloc.saturated)
         q_ref, _ = self._arm_ctrl.step(r.q, self._T_des)
         return AgentOutput(thrust=S, q_ref=q_ref, wrench=achieved, saturated=self._saturated, forces=forces,
-                           R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb)
+                           R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb,
+                           d_ee=np.asarray(d_ee, float), d_obstacles=d_obs_est)

@@ -5,7 +5,7 @@ Commands
 params     validate the parameter tables and print a summary
 bench      speed benchmark of the core model (writes reports/bench/core.json)
 run        run a named scenario and store its time series (reports/runs/NAME/)
-reproduce  the main job; until the paper scenario lands, a short demonstration of the model
+reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
 """
 from __future__ import annotations
 
@@ -39,8 +39,10 @@ def main(argv=None) -> int:
     su = sub.add_parser("run", help="run a named scenario (params/scenarios/NAME.toml) -> reports/runs/NAME/")
     su.add_argument("--scenario", default="hold")
     su.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
-    sr = sub.add_parser("reproduce", help="the main job (for now: a demonstration of the model)")
-    sr.add_argument("--duration", type=float, default=20.0)
+    sr = sub.add_parser("reproduce", help="run a scenario end to end: time series, metrics, figures (default: paper)")
+    sr.add_argument("--scenario", default="paper")
+    sr.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
+    sr.add_argument("--no-figures", action="store_true", help="skip figures and animation")
     args = parser.parse_args(argv)
 
     from study.parameters import ParameterError, load_parameters
@@ -57,8 +59,8 @@ def main(argv=None) -> int:
             from study import runner
             runner.run_and_write(args.scenario, duration=args.duration)
         elif args.command == "reproduce":
-            from study import demo
-            demo.run(duration=args.duration)
+            from study import reproduce
+            reproduce.reproduce(args.scenario, figures=not args.no_figures, duration=args.duration)
     except ParameterError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

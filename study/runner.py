@@ -64,7 +64,8 @@ def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
     for i in range(1, n_vehicles + 1):
         cols += [f"v{i}_est_{c}" for c in "xyz"]
         cols += [f"v{i}_est_roll", f"v{i}_est_pitch", f"v{i}_est_yaw"]
-        cols += [f"v{i}_dnb_err", f"v{i}_saturated", f"v{i}_thrust_max", f"v{i}_grasp_force", f"v{i}_grasp_torque"]
+        cols += [f"v{i}_dnb_err", f"v{i}_dnb_rms", f"v{i}_dee_err"] + [f"v{i}_dobs{k + 1}_err" for k in range(n_obstacles)]
+        cols += [f"v{i}_saturated", f"v{i}_thrust_max", f"v{i}_grasp_force", f"v{i}_grasp_torque"]
     cols += ["grasp_violation", "joint_violation"]
     return cols
 
@@ -95,6 +96,11 @@ def _row(world: World, t: float, truth: dict) -> dict:
         p_i = truth["poses"][i][:3, 3]
         errs = [np.linalg.norm(d - (p_i - truth["poses"][j][:3, 3])) for j, d in out.d_neighbours.items()]
         row[f"v{i+1}_dnb_err"] = max(errs) if errs else np.nan
+        row[f"v{i+1}_dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
+        row[f"v{i+1}_dee_err"] = float(np.linalg.norm(out.d_ee - (p_i - truth["ee"][i][:3, 3])))
+        ideal = world.ideal_distances(truth, i, t)
+        for k in range(len(world.obstacle_radii)):
+            row[f"v{i+1}_dobs{k + 1}_err"] = float(np.linalg.norm(out.d_obstacles[k] - ideal.d_obstacles[k]))
         row[f"v{i+1}_saturated"] = float(out.saturated)
         row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
         weld = world.model.grasp_joints[i]

@@ -1,0 +1,197 @@
+"""Metrics of a scenario run: pure functions of the stored time series, the scenario and the tables.
+
+Every metric is returned as ``{"value": ..., "unit": "..."}`` (values are floats, lists or dicts of
+floats) so that ``metrics.json`` is self-describing. Nothing here reads a multibody model.
+"""
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pandas as pd
+
+from mbs_models.system import rpy_to_rotation
+
+#: Names of the force contributions in the time series (Figures 21-26).
+CONTRIBUTIONS_FIXED = ("swarm", "polygon", "collisions", "ws", "racoll")
+
+
+def _m(value, unit: str, note: str | None = None) -> dict:
+    out = {"value": value, "unit": unit}
+    if note:
+        out["note"] = note
+    return out
+
+
+def n_vehicles(df: pd.DataFrame) -> int:
+    n = 0
+    while f"v{n + 1}_x" in df.columns:
+        n += 1
+    return n
+
+
+def positions(df: pd.DataFrame, i: int) -> np.ndarray:
+    """(T,3) true world positions of vehicle i (1-based)."""
+    return df[[f"v{i}_x", f"v{i}_y", f"v{i}_z"]].to_numpy()
+
+
+def force(df: pd.DataFrame, i: int, name: str) -> np.ndarray:
+    """(T,3) world-frame force of contribution ``name`` on vehicle i."""
+    return df[[f"v{i}_f_{name}_{c}" for c in "xyz"]].to_numpy()
+
+
+def contributions(df: pd.DataFrame) -> list[str]:
+    """The force contributions stored (obstacle ones included), without 'total'."""
+    names = list(CONTRIBUTIONS_FIXED)
+    k = 1
+    while f"v1_f_obstacle{k}_x" in df.columns:
+        names.append(f"obstacle{k}")
+        k += 1
+    return names
+
+
+def hull_bounding_radius(parameters) -> float:
+    """Radius of the sphere around the vehicle frame origin that contains the hull box [m]."""
+    v = parameters.vehicle
+    return 0.5 * float(np.sqrt(v.length ** 2 + v.breadth ** 2 + v.height ** 2))
+
+
+def object_obstacle_clearance(df: pd.DataFrame, parameters, centre, radius) -> np.ndarray:
+    """(T,) clearance between the object's box (Table 8) and a sphere's surface over time [m]."""
+    half = 0.5 * np.array([parameters.object.length, parameters.object.breadth, parameters.object.height])
+    p = df[["obj_x", "obj_y", "obj_z"]].to_numpy()
+    rpy = df[["obj_roll", "obj_pitch", "obj_yaw"]].to_numpy()
+    out = np.empty(len(df))
+    for k in range(len(df)):
+        R = rpy_to_rotation(rpy[k])
+        local = R.T @ (np.asarray(centre, float) - p[k])
+        closest = np.clip(local, -half, half)
+        d = np.linalg.norm(local - closest)
+        if d == 0.0:                            # centre inside the box: minus the depth to the nearest face
+            d = -float(np.min(half - np.abs(local)))
+        out[k] = d - radius
+    return out
+
+
+def lateral_deviation(df: pd.DataFrame, trajectory, centre, window: float) -> float:
+    """Largest distance of the object centre from the straight desired path, within ``window``
+    metres (along the path) of an obstacle's centre [m]."""
+    a, b = trajectory.start, trajectory.end
+    u = (b - a) / np.linalg.norm(b - a)
+    p = df[["obj_x", "obj_y", "obj_z"]].to_numpy() - a
+    along = p @ u
+    lateral = np.linalg.norm(p - np.outer(along, u), axis=1)
+    s_obs = float((np.asarray(centre) - a) @ u)
+    near = np.abs(along - s_obs) <= window
+    return float(lateral[near].max()) if np.any(near) else float("nan")
+
+
+def acoustic_load(network_log: pd.DataFrame, t_end: float, n: int) -> dict:
+    """Bytes per second sent and received by each vehicle (from the network log)."""
+    out = {}
+    if t_end <= 0:
+        return out
+    for i in range(n):
+        sent = network_log[(network_log.event == "send") & (network_log.src == i)].size_bytes.sum()
+        recv = network_log[(network_log.event == "deliver") & (network_log.receiver == i)
+                           & (network_log.time <= t_end)].size_bytes.sum()
+        out[f"vehicle{i + 1}"] = {"sent": float(sent) / t_end, "received": float(recv) / t_end}
+    return out
+
+
+def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | None = None) -> dict:
+    """All metrics of issue [paper] sec. 3 for one stored run."""
+    p = parameters
+    n = n_vehicles(df)
+    t = df.t.to_numpy()
+    R = p.vehicle_vehicle.R
+    gd_end = df[["gd_x", "gd_y", "gd_z"]].to_numpy()[-1]
+    P = [positions(df, i) for i in range(1, n + 1)]
+    m: dict[str, dict] = {}
+
+    final = [float(np.linalg.norm(P[i][-1] - gd_end)) for i in range(n)]
+    m["final_distance_to_gd"] = _m(final, "m", "each vehicle to G_d(t_end)")
+    m["all_within_final_sphere"] = _m(bool(max(final) <= R), "bool", f"every final distance <= R = {R} m")
+
+    dev, dmin = {}, np.inf
+    for i, j in itertools.combinations(range(n), 2):
+        d = np.linalg.norm(P[i] - P[j], axis=1)
+        dev[f"{i + 1}-{j + 1}"] = float(np.max(np.abs(d - d[0])))
+        dmin = min(dmin, float(d.min()))
+    m["max_inter_vehicle_distance_deviation"] = _m(dev, "m", "max |d_ij(t) - d_ij(0)| per pair")
+    m["min_vehicle_vehicle_distance"] = _m(dmin, "m")
+
+    r_hull = hull_bounding_radius(p)
+    clear, hull, obj_clear, lat = {}, {}, {}, {}
+    for k, o in enumerate(scenario.obstacles, start=1):
+        c = [float((np.linalg.norm(P[i] - o.centre, axis=1) - o.radius).min()) for i in range(n)]
+        clear[f"obstacle{k}"] = c
+        hull[f"obstacle{k}"] = [x - r_hull for x in c]
+        obj_clear[f"obstacle{k}"] = float(object_obstacle_clearance(df, p, o.centre, o.radius).min())
+        lat[f"obstacle{k}"] = lateral_deviation(df, scenario.trajectory, o.centre, window=10.0)
+    m["min_vehicle_obstacle_clearance"] = _m(clear, "m", "vehicle frame origin to the sphere surface, per vehicle")
+    m["min_hull_obstacle_clearance"] = _m(hull, "m", f"hull bounding sphere (radius {r_hull:.3f} m) to the sphere surface")
+    m["min_object_obstacle_clearance"] = _m(obj_clear, "m", "object box (Table 8) to the sphere surface")
+    m["max_lateral_deviation_near_obstacle"] = _m(lat, "m", "object centre from the straight path, within 10 m along the path of the obstacle centre")
+
+    m["max_grasp_violation"] = _m(float(df.grasp_violation.max()), "m or rad", "largest weld position (m) or rotation (rad) error")
+    m["max_ws_force"] = _m(max(float(np.linalg.norm(force(df, i, "ws"), axis=1).max()) for i in range(1, n + 1)), "N")
+    m["max_racoll_force"] = _m(max(float(np.linalg.norm(force(df, i, "racoll"), axis=1).max()) for i in range(1, n + 1)), "N")
+    m["max_collisions_force"] = _m(max(float(np.linalg.norm(force(df, i, "collisions"), axis=1).max()) for i in range(1, n + 1)), "N")
+
+    names = contributions(df)
+
+    def shares(i):
+        means = {name: float(np.linalg.norm(force(df, i, name), axis=1).mean()) for name in names}
+        total = sum(means.values())
+        return means, {k: (v / total if total > 0 else float("nan")) for k, v in means.items()}
+
+    means, share1 = shares(1)
+    m["vehicle1_force_share"] = _m(share1, "1",
+                                   "mean |f_name| over the run divided by the sum over contributions, vehicle 1")
+    m["vehicle1_mean_force"] = _m(means, "N", "mean magnitude of each contribution on vehicle 1")
+    m["force_share_by_vehicle"] = _m({f"vehicle{i}": shares(i)[1] for i in range(1, n + 1)}, "1",
+                                     "the same share for every vehicle (leading and trailing vehicles differ)")
+    poly = np.linalg.norm(force(df, 1, "polygon"), axis=1)
+    m["polygon_force_cv"] = _m(float(poly.std() / poly.mean()) if poly.mean() > 0 else float("nan"), "1",
+                               "coefficient of variation of |f_polygon| on vehicle 1")
+
+    tilt = max(float(df[[f"v{i}_roll", f"v{i}_pitch"]].abs().to_numpy().max()) for i in range(1, n + 1))
+    m["max_roll_pitch"] = _m(tilt, "rad")
+    dt = np.diff(t)
+    t_mid = t[1:-1]
+    moving = t_mid >= scenario.trajectory.t_start
+    acc_all = acc_moving = 0.0
+    for i in range(n):
+        v = np.diff(P[i], axis=0) / dt[:, None]
+        a = np.linalg.norm(np.diff(v, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None], axis=1)
+        acc_all = max(acc_all, float(a.max()))
+        if np.any(moving):
+            acc_moving = max(acc_moving, float(a[moving].max()))
+    m["max_vehicle_acceleration"] = _m(acc_moving, "m/s^2",
+                                       "second differences of the true positions at the control rate, from the "
+                                       "start of the desired motion (trajectory t_start) on")
+    m["max_vehicle_acceleration_startup"] = _m(acc_all, "m/s^2",
+                                               "the same over the whole run: includes the start-up transient of the "
+                                               "arm servos taking up the object's weight")
+
+    def err_stats(cols):
+        x = df[cols].to_numpy().ravel()
+        x = x[np.isfinite(x)]
+        return {"rms": float(np.sqrt(np.mean(x ** 2))) if x.size else float("nan"),
+                "max": float(x.max()) if x.size else float("nan")}
+
+    est = {"neighbour_vectors": err_stats([f"v{i}_dnb_rms" for i in range(1, n + 1)]),
+           "vehicle_end_effector": err_stats([f"v{i}_dee_err" for i in range(1, n + 1)])}
+    est["neighbour_vectors"]["max"] = float(np.nanmax(df[[f"v{i}_dnb_err" for i in range(1, n + 1)]].to_numpy()))
+    ocols = [f"v{i}_dobs{k}_err" for i in range(1, n + 1) for k in range(1, len(scenario.obstacles) + 1)]
+    if ocols:
+        est["obstacle_vectors"] = err_stats(ocols)
+    perr = np.concatenate([np.linalg.norm(df[[f"v{i}_est_{c}" for c in "xyz"]].to_numpy() - P[i - 1], axis=1)
+                           for i in range(1, n + 1)])
+    perr = perr[np.isfinite(perr)]
+    est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))), "max": float(perr.max())}
+    m["estimation_error"] = _m(est, "m", "estimated against true distance vectors (Table 4) and world positions")
+    if network_log is not None:
+        m["acoustic_load"] = _m(acoustic_load(network_log, float(t[-1]), n), "byte/s")
+    return m
