@@ -121,8 +121,7 @@ class FigureResult:
     @property
     def title(self) -> str:
         """Text of the figure title (it starts with ``"Fig. NN:"``)."""
-        sup = self.figure._suptitle
-        return "" if sup is None else sup.get_text()
+        return self.figure.get_suptitle()
 
     def save(self, out_dir, *, dpi: int = DPI, formats=("png", "pdf")) -> tuple[Path, ...]:
         """Write the figure as ``out_dir/<name>.<format>`` for every format.
@@ -231,8 +230,8 @@ def _sizes(obj) -> tuple[float, float, float]:
     return float(obj.length), float(obj.breadth), float(obj.height)
 
 
-def _new_figure(figsize, nrows=1, ncols=1, **subplot_kw):
-    fig = Figure(figsize=figsize, layout="constrained")
+def _new_figure(figsize, nrows=1, ncols=1, *, layout="constrained", **subplot_kw):
+    fig = Figure(figsize=figsize, layout=layout)
     axes = fig.subplots(nrows, ncols, squeeze=False, **subplot_kw).ravel()
     return fig, tuple(axes)
 
@@ -241,7 +240,7 @@ def _finish_axes(ax, *, legend=True, loc="best", outside=False) -> None:
     ax.grid(True, alpha=0.35)
     if legend:
         if outside and len(ax.figure.axes) == 1:
-            ax.figure.legend(*ax.get_legend_handles_labels(), loc="outside right upper",
+            ax.figure.legend(*ax.get_legend_handles_labels(), loc="outside right center",
                              fontsize=_LEGEND_FONT)
         elif outside:
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=_LEGEND_FONT,
@@ -408,6 +407,14 @@ def _top_view_axes(ax) -> None:
     ax.set_ylabel("y (east) [m]")
 
 
+def _fit_height(fig, ax, axes_width: float, extra: float = 1.5) -> None:
+    """Resize ``fig`` so that an equal-aspect top view ``axes_width`` inches wide fits its data."""
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    ratio = abs(y1 - y0) / max(abs(x1 - x0), 1e-9)
+    fig.set_size_inches(fig.get_figwidth(), float(np.clip(axes_width * ratio + extra, 3.5, 9.0)))
+
+
 def _draw_environment_xy(ax, sc, p, *, influence=True) -> dict:
     """Obstacles, their influence areas and the desired path on a top view."""
     lines = {}
@@ -454,7 +461,7 @@ def _draw_swarm_xy(ax, df, p, row, *, numbers=False, start_label=True) -> dict:
 
 
 def _initial_scene(df, sc, p, number, name, title, zoom):
-    fig, (ax,) = _new_figure((9.5, 6.0) if not zoom else (8.5, 6.5))
+    fig, (ax,) = _new_figure((11.0, 6.0) if not zoom else (10.0, 6.2), layout="compressed")
     lines = _draw_environment_xy(ax, sc, p)
     R = p.vehicle_vehicle.R
     gd0 = _position(df, "gd", 0)
@@ -470,8 +477,9 @@ def _initial_scene(df, sc, p, number, name, title, zoom):
         ax.set_ylim(obj[1] + half, obj[1] - half)
         ax.set_aspect("equal", adjustable="box")
     else:
-        ax.autoscale_view()
         ax.margins(0.03)
+        ax.autoscale_view()
+        _fit_height(fig, ax, 6.5)
     ax.set_title(f"t = {_col(df, 't')[0]:g} s, view from above (z down, into the page)", fontsize=9)
     _finish_axes(ax, outside=True)
     fig.suptitle(title)
@@ -671,7 +679,7 @@ def fig27_trajectories_3d(df, sc, p) -> FigureResult:
         collections), ``"obstacleJ"`` (wireframes), ``"desired_path"`` and
         ``"swarm_sphere_final"`` (the horizontal great circle of the swarm sphere at the end).
     """
-    from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: F401  (registers the 3d projection)
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
     fig = Figure(figsize=(10.0, 6.2), layout="constrained")
     ax = fig.add_subplot(projection="3d")
@@ -748,7 +756,7 @@ def fig28_trajectories_xy(df, sc, p) -> FigureResult:
         ``"desired_path"``, ``"obstacleJ"``, ``"swarm_sphere_final"`` (circle of radius R around
         G_d at the last sample) and the final hulls ``"vehicle1"`` .. and ``"object"``.
     """
-    fig, (ax,) = _new_figure((10.0, 5.6))
+    fig, (ax,) = _new_figure((11.5, 5.2), layout="compressed")
     lines = _draw_environment_xy(ax, sc, p, influence=False)
     for i in _vehicle_ids(df):
         xy = _position(df, f"v{i}")
@@ -768,8 +776,9 @@ def fig28_trajectories_xy(df, sc, p) -> FigureResult:
     final = _draw_swarm_xy(ax, df, p, last, start_label=False)
     lines.update(final)
     _top_view_axes(ax)
+    ax.margins(0.04)
     ax.autoscale_view()
-    ax.margins(0.03)
+    _fit_height(fig, ax, 8.0)
     ax.set_title("view from above (z down, into the page); dots: start, boxes: last sample", fontsize=9)
     _finish_axes(ax, outside=True)
     fig.suptitle("Fig. 28: final conditions of the I-AUV swarm (2-D trajectories, x-y plane)")
@@ -820,7 +829,7 @@ def draw_all(df, sc, p, out_dir, *, dpi: int = DPI, formats=("png", "pdf")) -> d
     return out
 
 
-def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 160, dpi: int = 80,
+def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 150, dpi: int = 90,
                      trail_seconds: float | None = None) -> Path:
     """Write a GIF of the transport seen from above.
 
@@ -844,7 +853,7 @@ def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 160, d
     max_frames : int, optional
         Upper bound on the number of frames.
     dpi : int, optional
-        Resolution of the frames (the figure is 8 x 4.5 in).
+        Resolution of the frames (the figure is 10 in wide, its height fits the scene).
     trail_seconds : float or None, optional
         Length of the trails in seconds; ``None`` draws the whole past.
 
@@ -866,7 +875,7 @@ def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 160, d
     Lv, Bv, _ = _sizes(p.vehicle)
     R = p.vehicle_vehicle.R
 
-    fig = Figure(figsize=(8.0, 4.5))
+    fig = Figure(figsize=(10.0, 4.5))
     ax = fig.add_subplot()
     _draw_environment_xy(ax, sc, p)
     obj_xy = _position(df, "obj")[:, :2]
@@ -887,14 +896,18 @@ def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 160, d
     (gd_mark,) = ax.plot(*gd_xy[0], "+", color=_SWARM_COLOUR, ms=8, mew=2, label="$G_d(t)$")
     clock = ax.text(0.01, 0.02, "", transform=ax.transAxes, fontsize=9,
                     bbox=dict(facecolor="w", edgecolor="0.7", alpha=0.85))
-    every = np.vstack([obj_xy] + list(veh_xy.values()) + [gd_xy])
-    ax.update_datalim(every)
-    ax.autoscale_view()
-    ax.margins(0.02)
+    # the view holds the motion, G_d's circle and the obstacles; the influence rings are cut by it
+    every = [obj_xy, gd_xy - R, gd_xy + R] + list(veh_xy.values())
+    every += [np.array([ob.centre[:2] - ob.radius, ob.centre[:2] + ob.radius]) for ob in sc.obstacles]
+    every = np.vstack(every)
+    lo, hi = every.min(axis=0) - 1.5, every.max(axis=0) + 1.5
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(hi[1], lo[1])
     _top_view_axes(ax)
     ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, borderaxespad=0.0)
-    fig.suptitle(f"{sc.name}: transport seen from above (z down, into the page)", fontsize=10)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=5, fontsize=7)
+    ax.set_title(f"{sc.name} scenario: transport seen from above (z down, into the page)", fontsize=10)
+    _fit_height(fig, ax, 9.0, extra=1.7)
     fig.tight_layout()
     step = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
     span = None if trail_seconds is None else max(1, int(round(trail_seconds / step)))
