@@ -126,6 +126,7 @@ class VehicleAgent:
         self._p_atm = None
         self._others_obj: dict[int, np.ndarray] = {}
         self._gd = None
+        self._gd_prev = None
         self._prop = est.PositionPropagator(
             fix_sigma=max(float(np.hypot(k.sensors.gps_sigma, k.sensors.usbl_sigma_range_min)), 1e-3),
             accel_sigma=k.control.estimator_accel_sigma)
@@ -141,7 +142,10 @@ class VehicleAgent:
             if m.kind == "position":
                 self._others_obj[m.src] = np.array(m.payload[:3])
             elif m.kind == "gd":
-                self._gd = np.array(m.payload[:3])
+                # keep the last two G_d with their time stamps: between the low-rate updates (eq. 20)
+                # G_d is extrapolated along their difference (the desired path is smooth)
+                self._gd_prev = self._gd
+                self._gd = (float(m.t_sent), np.array(m.payload[:3]))
             elif m.kind == "usbl_fix":
                 # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it (eq. 19)
                 fix, t_fix = np.array(m.payload[:3]), float(m.payload[3])
@@ -151,6 +155,16 @@ class VehicleAgent:
                 own = est.world_position_from_fix(np.array(m.payload[:3]), eta_obj, self._others_obj[m.src],
                                                   R_wv, R_ov)
                 self._prop.fix(t, own[:2], t_meas=float(m.payload[3]))
+
+    def _desired_position(self, t):
+        """G_d(t) from the last two broadcasts (eq. 20), extrapolated linearly; None before the first."""
+        if self._gd is None:
+            return None
+        t1, g1 = self._gd
+        if self._gd_prev is None:
+            return g1
+        t0, g0 = self._gd_prev
+        return g1 + (g1 - g0) * ((t - t1) / (t1 - t0)) if t1 > t0 else g1
 
     # -- one control period --------------------------------------------------------------
     def step(self, r: SensorReadings) -> AgentOutput:
@@ -194,7 +208,8 @@ class VehicleAgent:
             d_obs = r.ideal.d_obstacles
         else:
             R_use = R_wv
-            d_swarm = None if (self._gd is None or not np.all(np.isfinite(position))) else position - self._gd
+            gd = self._desired_position(t)
+            d_swarm = None if (gd is None or not np.all(np.isfinite(position))) else position - gd
             d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
             d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
             d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3) if k.n_obstacles else np.zeros((0, 3))

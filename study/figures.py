@@ -730,7 +730,7 @@ def fig27_trajectories_3d(df, sc, p) -> FigureResult:
     ax.set_ylabel("y (east) [m]")
     ax.set_zlabel("z (down) [m]")
     ax.view_init(elev=24.0, azim=-58.0)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside right upper", fontsize=_LEGEND_FONT)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside right center", fontsize=_LEGEND_FONT)
     ax.set_title(f"trajectories over 0-{_col(df, 't')[-1]:g} s, boxes at the last sample; "
                  "equal scales, z axis points down", fontsize=9)
     fig.suptitle("Fig. 27: final conditions of the I-AUV swarm (3-D trajectories)")
