@@ -77,6 +77,7 @@ from typing import Mapping
 import numpy as np
 from scipy.optimize import linprog, nnls
 
+from study.parameters import rule_holds
 from mbs_models.arm import (
     N_JOINTS,
     DHTable,
@@ -132,13 +133,6 @@ SCHEMA: dict[str, tuple[str, str]] = {
     "estimator_accel_sigma": ("m/s^2", "pos"),
 }
 
-_RULE_CHECKS = {
-    "pos": lambda v: v > 0,
-    "nonneg": lambda v: v >= 0,
-    "finite": lambda v: True,
-    "pos_int": lambda v: v >= 1 and v == int(v),
-    "sign": lambda v: v in (-1.0, 0.0, 1.0),
-}
 
 
 # ----------------------------------------------------------------------------
@@ -210,7 +204,7 @@ class ControlParameters:
         for f in dataclasses.fields(self):
             value = float(getattr(self, f.name))
             unit, rule = SCHEMA[f.name]
-            if not math.isfinite(value) or not _RULE_CHECKS[rule](value):
+            if not math.isfinite(value) or not rule_holds(rule, value):
                 raise ValueError(f"ControlParameters.{f.name} = {getattr(self, f.name)!r} [{unit}] "
                                  f"breaks rule {rule!r}")
             object.__setattr__(self, f.name, value)

@@ -61,7 +61,7 @@ from typing import Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 
-from study.parameters import ParameterError, read_symbol_table
+from study.parameters import ParameterError, read_symbol_table, rule_holds
 from study.paths import PARAMS_DIR
 
 __all__ = [
@@ -122,13 +122,6 @@ _PAYLOAD_SYMBOL = {
 _INT_SYMBOLS = ("usbl_vehicle", "header_bytes", "position_message_bytes",
                 "usbl_message_bytes", "gd_message_bytes", "float_bytes")
 _FLOAT_DTYPES = {4: np.float32, 8: np.float64}
-_RULE_CHECKS = {
-    "pos": lambda v: v > 0,
-    "nonneg": lambda v: v >= 0,
-    "finite": lambda v: True,
-    "pos_int": lambda v: v >= 1 and v == int(v),
-    "sign": lambda v: v in (-1.0, 0.0, 1.0),
-}
 # Relative tolerance used to place events that fall nominally on a step boundary.
 _EVENT_EPS = 1e-9
 
@@ -226,7 +219,7 @@ class NetworkParameters:
             except (TypeError, ValueError):
                 problems.append((sym, f"value {values[sym]!r} is not a number"))
                 continue
-            ok = math.isfinite(v) and _RULE_CHECKS[rule](v)
+            ok = math.isfinite(v) and rule_holds(rule, v)
             if not ok:
                 problems.append((sym, f"value {v} {unit} violates rule {rule!r}"))
                 continue

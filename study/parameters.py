@@ -1285,6 +1285,11 @@ def _resolve(folder: str | os.PathLike) -> Path:
 
 RULE_NAMES = tuple(_RULES)
 
+
+def rule_holds(rule: str, value: float) -> bool:
+    """Whether ``value`` satisfies the named rule of :data:`RULE_NAMES` (e.g. 'pos': > 0)."""
+    return _RULES[rule].check(value)
+
 #: Tables whose schema and typed object live with the module that uses them:
 #: (Parameters field, module, class with ``from_values``); the module holds TABLE_FILE and SCHEMA.
 _EXTRA_TABLES = (
