@@ -37,6 +37,7 @@ from exudyn.itemInterface import (
 from exudyn.utilities import InertiaCuboid, InertiaCylinder
 
 from mbs_models import arm as arm_kin
+from mbs_models.rotations import rot_x, rot_y, rot_z, rotation_to_rpy, rpy_to_rotation  # noqa: F401 (re-exported)
 from mbs_models.hydro_coefficients import HydroCoefficients, box_coefficients, cylinder_coefficients
 from mbs_models.hydrodynamics import HydroLoads
 
@@ -51,35 +52,6 @@ def homogeneous(R=None, p=None) -> np.ndarray:
     if p is not None:
         T[:3, 3] = p
     return T
-
-
-def rot_x(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
-
-
-def rot_y(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-
-
-def rot_z(a):
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
-
-
-def rpy_to_rotation(rpy) -> np.ndarray:
-    """ZYX convention (Fossen): R = Rz(yaw) Ry(pitch) Rx(roll), body to world."""
-    r, p, y = rpy
-    return rot_z(y) @ rot_y(p) @ rot_x(r)
-
-
-def rotation_to_rpy(R) -> np.ndarray:
-    """Inverse of :func:`rpy_to_rotation` (pitch in [-pi/2, pi/2])."""
-    pitch = -np.arcsin(np.clip(R[2, 0], -1.0, 1.0))
-    roll = np.arctan2(R[2, 1], R[2, 2])
-    yaw = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
 
 
 @dataclass

@@ -78,6 +78,7 @@ import numpy as np
 from scipy.optimize import linprog, nnls
 
 from study.parameters import rule_holds
+from mbs_models.rotations import rotation_to_rpy
 from mbs_models.arm import (
     N_JOINTS,
     DHTable,
@@ -289,28 +290,6 @@ def wrap_angle(x):
     """
     out = -((-np.asarray(x, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi)
     return float(out) if out.ndim == 0 else out
-
-
-def rotation_to_rpy(R) -> np.ndarray:
-    """Roll, pitch, yaw of a rotation matrix, ZYX convention ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Parameters
-    ----------
-    R : array_like, shape (3, 3)
-        Rotation world <- body.
-
-    Returns
-    -------
-    numpy.ndarray, shape (3,)
-        ``[roll, pitch, yaw]`` [rad], roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
-    """
-    R = np.asarray(R, dtype=float)
-    if R.shape != (3, 3):
-        raise ValueError(f"rotation_to_rpy: R must be (3, 3), got {R.shape}")
-    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-    roll = math.atan2(R[2, 1], R[2, 2])
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])
 
 
 def euler_rate_matrix(rpy) -> np.ndarray:

@@ -49,6 +49,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
+from mbs_models.rotations import rpy_to_rotation as rpy_to_matrix  # noqa: F401 (public name kept)
 from study.paths import PARAMS_DIR, PROJ_ROOT
 
 __all__ = [
@@ -297,28 +298,6 @@ def _ro(values, shape: tuple[int, ...]) -> np.ndarray:
     arr = np.array(values, dtype=float).reshape(shape)
     arr.setflags(write=False)
     return arr
-
-
-def rpy_to_matrix(rpy) -> np.ndarray:
-    """Rotation matrix of roll, pitch, yaw angles, ZYX convention.
-
-    Parameters
-    ----------
-    rpy : array_like, shape (3,)
-        Roll, pitch, yaw in rad.
-
-    Returns
-    -------
-    numpy.ndarray, shape (3, 3)
-        ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``: maps vectors from the rotated frame
-        to the reference frame.
-    """
-    r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    return rz @ ry @ rx
 
 
 # --------------------------------------------------------------------------- tables

@@ -41,6 +41,7 @@ from typing import Mapping, NamedTuple
 import numpy as np
 
 from study.parameters import ParameterError
+from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
 
 __all__ = [
     "TABLE_FILE",
@@ -448,26 +449,6 @@ def matrix_to_quat(R) -> np.ndarray:
     q = np.array(q)
     q /= np.linalg.norm(q)
     return -q if q[0] < 0 else q
-
-
-def matrix_to_rpy(R) -> np.ndarray:
-    """Roll, pitch, yaw (ZYX) of a rotation matrix ``R = Rz(yaw) Ry(pitch) Rx(roll)``.
-
-    Parameters
-    ----------
-    R : array_like, shape (3, 3)
-
-    Returns
-    -------
-    numpy.ndarray, shape (3,)
-        Roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2], rad.
-    """
-    R = np.asarray(R, dtype=float)
-    return np.array([
-        math.atan2(R[2, 1], R[2, 2]),
-        math.asin(max(-1.0, min(1.0, -R[2, 0]))),
-        math.atan2(R[1, 0], R[0, 0]),
-    ])
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:

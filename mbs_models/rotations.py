@@ -1,0 +1,67 @@
+"""Elementary rotations and the ZYX (roll, pitch, yaw) convention used throughout the project.
+
+``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps body (rotated-frame) vectors into the world (reference)
+frame, as in Fossen and the paper's SNAME notation. Pure numpy: the one home of these conversions
+for the model builders, the parameter loader, the sensors and the controllers.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def rot_x(a) -> np.ndarray:
+    """Rotation about x by angle ``a`` [rad] (3x3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a) -> np.ndarray:
+    """Rotation about y by angle ``a`` [rad] (3x3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a) -> np.ndarray:
+    """Rotation about z by angle ``a`` [rad] (3x3)."""
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rpy_to_rotation(rpy) -> np.ndarray:
+    """Rotation matrix of roll, pitch, yaw angles.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (3,)
+        ``[roll, pitch, yaw]`` [rad].
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``Rz(yaw) Ry(pitch) Rx(roll)``: rotated-frame (body) vectors to the reference (world) frame.
+    """
+    r, p, y = (float(v) for v in rpy)
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def rotation_to_rpy(R) -> np.ndarray:
+    """Roll, pitch, yaw of a rotation matrix (inverse of :func:`rpy_to_rotation`).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation, body to world.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        ``[roll, pitch, yaw]`` [rad]: roll and yaw in (-pi, pi], pitch in [-pi/2, pi/2].
+    """
+    R = np.asarray(R, dtype=float)
+    if R.shape != (3, 3):
+        raise ValueError(f"rotation_to_rpy: R must be (3, 3), got {R.shape}")
+    return np.array([math.atan2(R[2, 1], R[2, 2]),
+                     -math.asin(max(-1.0, min(1.0, R[2, 0]))),
+                     math.atan2(R[1, 0], R[0, 0])])
