@@ -30,7 +30,7 @@ from the model's pre-step hook) at the state predicted for the end of the step: 
 ``|nu_r|`` are held over one step (10 ms), while the damping and added mass themselves act
 implicitly through the solver. A Python load
 user function per body would be evaluated at every Newton iteration (about 8 per step) and was
-measured 3.5x slower than the bare model (``../shared/notes/exudyn.md``).
+measured 3.5x slower than the bare model (Exudyn 1.13.6, measured on this model).
 """
 from __future__ import annotations
 

@@ -104,8 +104,8 @@ def test_table_matches_schema_and_cites_sources(sp):
     for r in rows:
         assert r["source"].strip(), f"{r['symbol']}: empty source"
         assert not r["source"].lower().startswith("paper table"), r["symbol"]
-        assert r["source"].startswith(("assumed:", "../shared/notes/devices.md", "paper sec.")), \
-            f"{r['symbol']}: source must cite devices.md, the paper's text or an assumption"
+        assert r["source"].startswith(("assumed:", "paper sec.")) or "datasheet" in r["source"], \
+            f"{r['symbol']}: source must cite a device datasheet (maker and model), the paper's text or an assumption"
     assert [f.name for f in fields(SensorParameters)] == list(SCHEMA)
     # the figures the paper prints (sec. 3.3.4)
     assert sp.echo_max_range == 50.0 and sp.echo_beam_width == 10.0
