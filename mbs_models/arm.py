@@ -115,6 +115,8 @@ class DHTable:
         DHTable
         """
         dh = p.dh
+        if isinstance(dh, cls):
+            return dh
         if isinstance(dh, Mapping):
             values = {name: dh[name] for name in _DH_FIELDS}
         else:

@@ -49,6 +49,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
+from mbs_models.arm import DHTable
 from mbs_models.rotations import rpy_to_rotation as rpy_to_matrix  # noqa: F401 (public name kept)
 from study.paths import PARAMS_DIR, PROJ_ROOT
 
@@ -394,30 +395,9 @@ class VehicleCharacteristics:
         return _ro([self.length, self.breadth, self.height], (3,))
 
 
-@dataclass(frozen=True, eq=False)
-class DHParameters:
-    """Denavit-Hartenberg parameters of the 7-DOF arm (paper Table 6, d from Table 7).
-
-    Joint ``i`` angle is ``q_i + theta_offset[i-1]`` (Table 6 prints
-    ``theta_i + pi/2`` for joints 2 and 4).
-
-    Attributes
-    ----------
-    a : numpy.ndarray, shape (7,)
-        Link lengths a_i, m.
-    alpha : numpy.ndarray, shape (7,)
-        Link twists alpha_i, rad.
-    d : numpy.ndarray, shape (7,)
-        Link offsets d_i, m: d_2, d_4, d_6 from Table 6, d_1, d_3, d_5, d_7 from
-        Table 7.
-    theta_offset : numpy.ndarray, shape (7,)
-        Constant joint angle offsets, rad.
-    """
-
-    a: np.ndarray
-    alpha: np.ndarray
-    d: np.ndarray
-    theta_offset: np.ndarray
+#: The arm's Denavit-Hartenberg table (paper Table 6, d_1, d_3, d_5, d_7 from Table 7). One type serves the
+#: parameter layer and the kinematics: :class:`mbs_models.arm.DHTable` (``DHParameters`` is its old name here).
+DHParameters = DHTable
 
 
 @dataclass(frozen=True)
@@ -805,7 +785,7 @@ class Parameters:
         Table 3.
     vehicle : VehicleCharacteristics
         Table 5.
-    dh : DHParameters
+    dh : mbs_models.arm.DHTable
         Tables 6 and 7.
     arm : ArmCharacteristics
         Table 7.
@@ -840,7 +820,7 @@ class Parameters:
     vehicle_object: VehicleObjectPotential
     vehicle_environment: VehicleEnvironmentPotential
     vehicle: VehicleCharacteristics
-    dh: DHParameters
+    dh: DHTable
     arm: ArmCharacteristics
     object: ObjectCharacteristics
     environment: Environment
@@ -1206,10 +1186,10 @@ def _assemble(v: dict[str, dict[str, float]], derived: dict[str, np.ndarray]) ->
             dof=int(v["vehicle"]["dof"]), length=v["vehicle"]["length"],
             breadth=v["vehicle"]["breadth"], height=v["vehicle"]["height"],
             mass=v["vehicle"]["mass"]),
-        "dh": DHParameters(
+        "dh": DHTable(
             a=_vec(t, (f"a_{i}" for i in idx)),
             alpha=_vec(t, (f"alpha_{i}" for i in idx)),
-            d=_ro(d_full, (N_JOINTS,)),
+            d=d_full,
             theta_offset=_vec(t, (f"theta_offset_{i}" for i in idx))),
         "arm": ArmCharacteristics(**arm),
         "object": ObjectCharacteristics(

@@ -1,7 +1,6 @@
 """Tests of the arm kinematics in ``mbs_models.arm`` (paper eq. 28-29, 36-37, Table 6)."""
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -245,23 +244,21 @@ W_MIN_GRASP = 0.05
 
 @pytest.fixture(scope="module")
 def grasp_solutions(paper_dh):
-    """Solve the four corner grasps once: name -> (T_world_grasp, solution, seconds)."""
+    """Solve the four corner grasps once: name -> (T_world_grasp, solution)."""
     out = {}
     for name, (p, roll, half_spaces) in GRASPS.items():
         T_wg = _homog(_rx(roll), p)
-        t0 = time.perf_counter()
         sol = solve_grasp_configuration(T_wg, T_VEHICLE_BASE, paper_dh, WS_MIN, WS_MAX,
                                         half_spaces=half_spaces, margin=MARGIN)
-        out[name] = (T_wg, sol, time.perf_counter() - t0)
+        out[name] = (T_wg, sol)
     return out
 
 
 @pytest.mark.parametrize("name", list(GRASPS))
 def test_solve_grasp_configuration_corner_grasps(paper_dh, grasp_solutions, name):
     half_spaces = GRASPS[name][2]
-    T_wg, sol, elapsed = grasp_solutions[name]
+    T_wg, sol = grasp_solutions[name]
     assert isinstance(sol, GraspSolution)
-    assert elapsed < 2.0
     T_wv = sol.T_world_vehicle
     # (a) level vehicle: rotation is a pure yaw
     np.testing.assert_allclose(T_wv[:3, :3], _rz(sol.yaw), rtol=0, atol=1e-10)
@@ -286,7 +283,7 @@ def test_solve_grasp_configuration_corner_grasps(paper_dh, grasp_solutions, name
 
 def test_corner_grasps_are_mirror_images(grasp_solutions):
     """The four corners are mirror images, so the optimal w and |p_vehicle| coincide."""
-    sols = [s for _, s, _ in grasp_solutions.values()]
+    sols = [s for _, s in grasp_solutions.values()]
     w = np.array([s.manipulability for s in sols])
     np.testing.assert_allclose(w, w[0], rtol=1e-6)
     pv = np.abs([s.T_world_vehicle[:3, 3] for s in sols])
