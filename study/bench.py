@@ -6,7 +6,7 @@ and prints and stores the real-time factors and their ratio in one run.
 """
 from __future__ import annotations
 
-import json
+import os
 import time
 
 import numpy as np
@@ -14,6 +14,7 @@ import exudyn as exu
 
 from mbs_models import build_system
 from study.parameters import load_parameters
+from study.outputs import command_line, write_json
 from study.paths import BENCH_DIR
 
 
@@ -43,17 +44,25 @@ def time_run(hydrodynamics: bool, duration: float, parameters) -> dict:
             "max_grasp_violation": max(viol["grasp_position"], viol["grasp_rotation"])}
 
 
-def run(duration: float = 60.0, folder="params") -> dict:
-    """Run the benchmark and write ``reports/bench/core.json``."""
-    p = load_parameters(folder)
+def run(duration: float = 60.0, folder="params", parameters=None, scenario=None) -> dict:
+    """Run the benchmark and write ``reports/bench/core.json`` (replaced atomically when complete).
+
+    ``parameters`` (already loaded) takes precedence over ``folder``. ``scenario`` is accepted for the
+    common CLI options and recorded; the core benchmark itself runs no scenario.
+    """
+    p = load_parameters(folder) if parameters is None else parameters
     bare = time_run(False, duration, p)
     hydro = time_run(True, duration, p)
     result = {"rtf_bare": bare["rtf"], "rtf_hydro": hydro["rtf"],
               "cost_ratio": hydro["wall"] / bare["wall"], "step": bare["step"],
               "simulated_time": duration, "wall_bare": bare["wall"], "wall_hydro": hydro["wall"],
-              "n_bodies_hydro": 33, "exudyn": exu.__version__}
+              "n_bodies_hydro": 33, "exudyn": exu.__version__,
+              "parameters_sha256": p.digest(), "scenario": None if scenario is None else scenario.name,
+              "completed": True, "command": command_line()}
     BENCH_DIR.mkdir(parents=True, exist_ok=True)
-    (BENCH_DIR / "core.json").write_text(json.dumps(result, indent=2) + "\n")
+    tmp = BENCH_DIR / f".core.json.tmp-{os.getpid()}"
+    write_json(tmp, result)
+    os.replace(tmp, BENCH_DIR / "core.json")             # never a half-written core.json
     print(f"step {result['step']:.4g} s, {duration:.0f} s simulated")
     print(f"bare multibody : {bare['wall']:7.2f} s wall, real-time factor {bare['rtf']:6.1f}x")
     print(f"hydrodynamics  : {hydro['wall']:7.2f} s wall, real-time factor {hydro['rtf']:6.1f}x")

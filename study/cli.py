@@ -2,17 +2,101 @@
 
 Commands
 --------
-params     validate the parameter tables and print a summary
+params     validate the parameter tables (and optionally a scenario) and print the derived quantities
+scenarios  list the scenarios with their one-line descriptions
 bench      speed benchmark of the core model (writes reports/bench/core.json)
-run        run a named scenario and store its time series (reports/runs/NAME/)
+run        run a scenario and store its time series (reports/runs/NAME/)
 reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
+
+Common options (one definition, :func:`add_params_option`, :func:`add_scenario_option`,
+:func:`add_duration_option`, reused by every command that needs them):
+
+--params FOLDER      parameter folder, relative to the current directory (default: the project's params/)
+--scenario NAME|FILE a scenario of params/scenarios/ by name, or a .toml file (relative to the current directory)
+--duration SECONDS   simulated time instead of the scenario's (0 < d <= MAX_DURATION_S); the results then
+                     go to a folder named after the duration, never over the full run's
+
+A later command adds a function ``_cmd_<name>(args) -> int`` and registers its parser in
+:func:`build_parser`; :func:`main` maps the errors of :mod:`study.exits` onto the exit codes.
 """
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from pathlib import Path
+
+from study import exits
+from study.exits import EXIT_CODES_HELP
 
 
+# --------------------------------------------------------------------------- common options
+def _duration(text: str) -> float:
+    from study.scenario import MAX_DURATION_S
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number: expected seconds, 0 < d <= {MAX_DURATION_S:g}")
+    if not math.isfinite(value) or not 0 < value <= MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f"{text!r} out of range: expected a finite number of seconds, "
+                                         f"0 < d <= {MAX_DURATION_S:g}")
+    return value
+
+
+def add_params_option(parser: argparse.ArgumentParser) -> None:
+    """``--params FOLDER``: parameter tables, relative to the current directory."""
+    parser.add_argument("--params", metavar="FOLDER", default=None,
+                        help="folder of parameter tables, relative to the current directory "
+                             "(default: the project's params/)")
+
+
+def add_scenario_option(parser: argparse.ArgumentParser, default: str | None) -> None:
+    """``--scenario NAME|FILE``: a scenario by name (params/scenarios/NAME.toml) or a TOML file."""
+    parser.add_argument("--scenario", metavar="NAME|FILE", default=default,
+                        help="scenario name from params/scenarios/ (see 'python -m study scenarios') or a "
+                             ".toml file relative to the current directory"
+                             + (f" (default: {default})" if default else ""))
+
+
+def add_duration_option(parser: argparse.ArgumentParser, default: float | None = None, what: str = "") -> None:
+    """``--duration SECONDS``, validated: finite, > 0 and <= :data:`study.scenario.MAX_DURATION_S`."""
+    from study.scenario import MAX_DURATION_S
+    parser.add_argument("--duration", metavar="SECONDS", type=_duration, default=default,
+                        help=(what or "simulated time instead of the scenario's; results then go to a folder "
+                              "named NAME-<d>s, never over the full run's")
+                        + f" (0 < d <= {MAX_DURATION_S:g} s)" + (f", default {default:g}" if default else ""))
+
+
+def params_folder(args) -> Path | None:
+    """The ``--params`` folder resolved against the current directory; one error if it is missing."""
+    from study.parameters import ParameterError
+    if getattr(args, "params", None) is None:
+        return None
+    folder = Path(args.params).expanduser()
+    folder = folder if folder.is_absolute() else Path.cwd() / folder
+    if not folder.is_dir():
+        raise ParameterError(folder, None, "--params: no such folder; expected a folder holding the "
+                             "parameter tables (like the project's params/)")
+    return folder
+
+
+def load_common(args):
+    """(parameters, scenario or None) from ``--params`` and ``--scenario``, both validated."""
+    from study.parameters import load_parameters
+    from study.scenario import load_scenario
+    folder = params_folder(args)
+    p = load_parameters() if folder is None else load_parameters(folder)
+    name = getattr(args, "scenario", None)
+    sc = None
+    if name is not None:
+        path = Path(name).expanduser()
+        if name.endswith(".toml") or "/" in name:
+            name = path if path.is_absolute() else Path.cwd() / path
+        sc = load_scenario(name)
+    return p, sc
+
+
+# --------------------------------------------------------------------------- commands
 def print_derived(p) -> None:
     """Print the quantities the model derives from the tables (never typed into params/)."""
     from mbs_models.system import displaced_volumes
@@ -29,42 +113,130 @@ def print_derived(p) -> None:
     print(f"  heave thrust per vehicle      {up:.1f} N; swarm of 4: {4 * up:.0f} N = {4 * up / w_obj:.1f} x object weight")
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m study", description=__doc__.split("\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    sp = sub.add_parser("params", help="validate params/ and print a summary")
-    sp.add_argument("--folder", default="params")
-    sb = sub.add_parser("bench", help="real-time factors with and without hydrodynamics")
-    sb.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
-    su = sub.add_parser("run", help="run a named scenario (params/scenarios/NAME.toml) -> reports/runs/NAME/")
-    su.add_argument("--scenario", default="hold")
-    su.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
-    sr = sub.add_parser("reproduce", help="run a scenario end to end: time series, metrics, figures (default: paper)")
-    sr.add_argument("--scenario", default="paper")
-    sr.add_argument("--duration", type=float, default=None, help="override the scenario's duration [s]")
-    sr.add_argument("--no-figures", action="store_true", help="skip figures and animation")
-    args = parser.parse_args(argv)
+def _cmd_params(args) -> int:
+    if args.folder is not None and args.params is None:
+        args.params = args.folder
+    p, sc = load_common(args)
+    print(f"parameters in '{p.folder}' are valid ({len(p.files)} files, sha256 {p.digest()[:12]})")
+    print_derived(p)
+    if sc is not None:
+        print(f"scenario '{sc.name}' ({sc.path}) is valid: {sc.description}")
+    return exits.EXIT_OK
 
-    from study.parameters import ParameterError, load_parameters
-    from study.scenario import ScenarioError
+
+def _cmd_scenarios(args) -> int:
+    from study.scenario import ScenarioError, available_scenarios, load_scenario
+    names = available_scenarios()
+    width = max((len(n) for n in names), default=0)
+    bad = 0
+    for name in names:
+        try:
+            sc = load_scenario(name)
+            print(f"{name:<{width}}  {sc.duration:6g} s  {sc.description}")
+        except ScenarioError as exc:
+            bad += 1
+            print(f"{name:<{width}}  INVALID: {exc}")
+    return exits.EXIT_BAD_INPUT if bad else exits.EXIT_OK
+
+
+def _cmd_bench(args) -> int:
+    from study import bench
+    p, sc = load_common(args)
+    bench.run(duration=args.duration, folder=p.folder, parameters=p, scenario=sc)
+    return exits.EXIT_OK
+
+
+def _cmd_run(args) -> int:
+    from study import runner
+    p, sc = load_common(args)
+    runner.run_and_write(sc, duration=args.duration, parameters=p)
+    return exits.EXIT_OK
+
+
+def _cmd_reproduce(args) -> int:
+    from study import reproduce
+    p, sc = load_common(args)
+    reproduce.reproduce(sc, figures=not args.no_figures, animation=not args.no_figures,
+                        duration=args.duration, parameters=p)
+    return exits.EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m study", description=__doc__.split("\n")[0],
+                                     epilog=EXIT_CODES_HELP)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    sp = sub.add_parser("params", help="validate the parameter tables and print the derived quantities",
+                        epilog=EXIT_CODES_HELP)
+    add_params_option(sp)
+    sp.add_argument("--folder", default=None, help=argparse.SUPPRESS)   # old spelling of --params
+    add_scenario_option(sp, None)
+    sp.set_defaults(func=_cmd_params)
+
+    sl = sub.add_parser("scenarios", help="list the scenarios with their one-line descriptions",
+                        epilog=EXIT_CODES_HELP)
+    sl.set_defaults(func=_cmd_scenarios)
+
+    sb = sub.add_parser("bench", help="real-time factors with and without hydrodynamics -> reports/bench/",
+                        epilog=EXIT_CODES_HELP)
+    add_params_option(sb)
+    add_scenario_option(sb, None)
+    add_duration_option(sb, 60.0, "simulated seconds per benchmark run")
+    sb.set_defaults(func=_cmd_bench)
+
+    su = sub.add_parser("run", help="run a scenario -> reports/runs/NAME/ (time series, network log, summary)",
+                        epilog=EXIT_CODES_HELP)
+    add_params_option(su)
+    add_scenario_option(su, "hold")
+    add_duration_option(su)
+    su.set_defaults(func=_cmd_run)
+
+    sr = sub.add_parser("reproduce", help="a scenario end to end: time series, metrics, figures (default: paper "
+                        "-> reports/paper/, reports/figures/)", epilog=EXIT_CODES_HELP)
+    add_params_option(sr)
+    add_scenario_option(sr, "paper")
+    add_duration_option(sr, None, "simulated time instead of the scenario's; anything but the full scenario "
+                        "goes to reports/reproduce/NAME-<d>s/, never to reports/paper/")
+    sr.add_argument("--no-figures", action="store_true", help="skip the figures and the animation")
+    sr.set_defaults(func=_cmd_reproduce)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run one command; returns its exit status (see :mod:`study.exits`)."""
+    parser = build_parser()
     try:
-        if args.command == "params":
-            p = load_parameters(args.folder)
-            print(f"parameters in '{p.folder}' are valid ({len(p.files)} files, sha256 {p.digest()[:12]})")
-            print_derived(p)
-        elif args.command == "bench":
-            from study import bench
-            bench.run(duration=args.duration)
-        elif args.command == "run":
-            from study import runner
-            runner.run_and_write(args.scenario, duration=args.duration)
-        elif args.command == "reproduce":
-            from study import reproduce
-            reproduce.reproduce(args.scenario, figures=not args.no_figures, duration=args.duration)
-    except ParameterError as exc:
+        args = parser.parse_args(argv)               # bad arguments: argparse prints usage and exits 2
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        with exits.sigint_guard():
+            return _dispatch(args)
+    except KeyboardInterrupt:                         # a Ctrl-C that arrived after the guard was left
+        print("\ninterrupted by Ctrl-C", file=sys.stderr)
+        return exits.EXIT_INTERRUPTED
+
+
+def _dispatch(args) -> int:
+    try:
+        return args.func(args)
+    except exits.InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except ScenarioError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        return exits.EXIT_BAD_INPUT
+    except exits.RunFailed as exc:
+        print(f"error: {exc.failure}", file=sys.stderr)
+        where = f"; what was computed is in {exc.folder} (marked incomplete)" if exc.folder else ""
+        print(f"  earlier results untouched{where}", file=sys.stderr)
+        return exits.EXIT_FAILED
+    except exits.Interrupted as exc:
+        print(f"\n{exc.message}: stopped.", file=sys.stderr)
+        where = (f"the part that was complete is kept in {exc.folder} (marked incomplete)" if exc.folder
+                 else "nothing of this job was complete")
+        print(f"  earlier results untouched; {where}", file=sys.stderr)
+        return exits.EXIT_INTERRUPTED
+    except KeyboardInterrupt:
+        print("\ninterrupted by Ctrl-C: stopped; earlier results untouched", file=sys.stderr)
+        return exits.EXIT_INTERRUPTED
+    except OSError as exc:                            # outputs could not be written (disk full, read-only, ...)
+        print(f"error: cannot write the outputs: {exc}; earlier results untouched", file=sys.stderr)
+        return exits.EXIT_FAILED

@@ -51,6 +51,7 @@ import numpy as np
 
 from mbs_models.arm import DHTable
 from mbs_models.rotations import rpy_to_rotation as rpy_to_matrix  # noqa: F401 (public name kept)
+from study.exits import InputError
 from study.paths import PARAMS_DIR, PROJ_ROOT
 
 __all__ = [
@@ -102,7 +103,7 @@ GEOMETRY_TOLERANCE = 1e-9
 
 
 # --------------------------------------------------------------------------- errors
-class ParameterError(ValueError):
+class ParameterError(InputError):
     """A parameter file is missing, malformed, or holds an inadmissible value.
 
     Parameters
@@ -291,6 +292,109 @@ def _build_schema() -> dict[str, _TableSchema]:
 
 #: Table attribute name -> file, paper table and symbol schema.
 SCHEMA: Mapping[str, _TableSchema] = _build_schema()
+
+
+# --------------------------------------------------------------------------- plausible ranges
+# Validation constants, not physics: the rules above say what a value may be (e.g. > 0); these
+# bounds say what this model can simulate meaningfully, each with its reason. A value outside
+# them is a typo or a different kind of vehicle, and is rejected at load with the range.
+#: Largest water current component [m/s]: the strongest tidal streams reach about 3 m/s, far above
+#: what an I-AUV can hold station in (about 1 m/s).
+MAX_CURRENT_MPS = 3.0
+#: Heave thrust capacity of the swarm over the static vertical load it must hold (object weight in
+#: water plus each I-AUV's net weight): below this the vehicles cannot hold the object with 10 % of
+#: their thrust left for control.
+MIN_THRUST_MARGIN = 1.1
+
+_VEHICLE_DIM = (0.05, 20.0, "an I-AUV hull between 5 cm and 20 m")
+_GAIN_CAP = 1e7
+#: file -> symbol (or regular expression over symbols) -> (low, high, reason), in the file's unit.
+BOUNDS: Mapping[str, Mapping[str, tuple[float, float, str]]] = {
+    "table5_vehicle.csv": {
+        "mass": (1.0, 10000.0, "I-AUVs from a 1 kg micro vehicle to a 10 t work-class vehicle"),
+        "length": _VEHICLE_DIM, "breadth": _VEHICLE_DIM, "height": _VEHICLE_DIM,
+        "dof": (6.0, 6.0, "the vehicles are 6-DOF rigid bodies in this model"),
+    },
+    "table7_arm.csv": {
+        r"d_[1357]": (0.01, 5.0, "arm links between 1 cm and 5 m"),
+        "d_l": (0.01, 1.0, "link diameters between 1 cm and 1 m"),
+        "m_l": (0.01, 1000.0, "link masses between 10 g and 1 t"),
+    },
+    "table8_object.csv": {
+        r"length|breadth|height": (0.01, 100.0, "an object between 1 cm and 100 m"),
+    },
+    "object_mass_properties.csv": {
+        "mass": (0.01, 1.0e6, "objects between 10 g and 1000 t"),
+        "volume": (1e-6, 1.0e4, "displaced volumes between 1 cm^3 and 10 000 m^3"),
+        "added_mass_factor": (0.0, 10.0, "a scale factor on the geometric added mass; 10 is already extreme"),
+    },
+    "environment.csv": {
+        "rho_w": (990.0, 1100.0, "fresh water (998 kg/m^3) to dense brine; sea water is 1020-1030 kg/m^3"),
+        "g": (9.7, 9.9, "gravity at the Earth's surface is 9.78-9.83 m/s^2"),
+        r"current_[xyz]": (-MAX_CURRENT_MPS, MAX_CURRENT_MPS,
+                           "the strongest tidal streams reach about 3 m/s (MAX_CURRENT_MPS)"),
+    },
+    "vehicle_mass_properties.csv": {
+        r"r_[GB]_[xyz]": (-10.0, 10.0, "points inside a hull of at most 20 m"),
+        "trim_ratio": (0.5, 2.0, "buoyancy over weight of a working I-AUV is close to 1; outside 0.5-2 the "
+                                 "vehicle is a float or an anchor"),
+    },
+    "link_mass_properties.csv": {
+        "even_link_length": (0.01, 5.0, "arm links between 1 cm and 5 m"),
+        "link_cg_offset": (-5.0, 5.0, "an offset within a link of at most 5 m"),
+    },
+    "thrusters.csv": {
+        r"T\d+_max": (1.0, 10000.0, "thrusters between 1 N and 10 kN"),
+        r"T\d+_tau": (0.001, 10.0, "thrust time constants between 1 ms and 10 s"),
+        r"T\d+_[xyz]": (-20.0, 20.0, "thrusters on a hull of at most 20 m"),
+    },
+    "hydrodynamics.csv": {
+        r".*_Cd_.*": (0.0, 10.0, "drag coefficients of bluff bodies are of order 1; 10 is already extreme"),
+        "linear_damping_time_constant": (0.1, 1.0e5, "a time constant between 0.1 s and about a day"),
+    },
+    "joint_servo.csv": {
+        "stiffness": (1.0, _GAIN_CAP, "a servo gain between 1 and 1e7 N m/rad"),
+        "damping": (0.0, _GAIN_CAP, "a servo gain of at most 1e7 N m s/rad"),
+    },
+    "simulation.csv": {
+        "step": (1e-5, 1.0, "a solver step between 10 us and 1 s (it must also divide the control period)"),
+        "spectral_radius": (0.0, 1.0, "generalized-alpha is defined for 0 <= rho_inf <= 1"),
+    },
+    "control.csv": {
+        "dt": (0.001, 10.0, "a control period between 1 ms and 10 s (paper sec. 2.2: 0.1 s)"),
+        "setpoint_weight": (0.0, 1.0, "a set-point weight b in (0, 1]"),
+        "weight_compensation": (0.0, 2.0, "a fraction of the object's weight in water; 2 is already a "
+                                          "doubled feed-forward"),
+        r"k[pid]_.*": (0.0, _GAIN_CAP, "gains above 1e7 are typos at this model's masses and inertias"),
+    },
+    "network.csv": {
+        "usbl_vehicle": (1.0, float(N_GRASPS), "1-based number of one of the 4 vehicles (one per grasp)"),
+        "sound_speed": (1400.0, 1600.0, "sound in sea water travels at 1450-1550 m/s"),
+        "packet_loss": (0.0, 0.999, "a probability below 1 (1 would cut every link)"),
+        r".*_period": (0.01, 3600.0, "message periods between 10 ms and 1 h"),
+        r".*_offset": (0.0, 3600.0, "first messages within the first hour"),
+        "bit_rate": (1.0, 1.0e9, "a bit rate between 1 bit/s and 1 Gbit/s"),
+        "processing_delay": (0.0, 60.0, "a modem delay of at most a minute"),
+    },
+    "sensors.csv": {
+        "echo_max_range": (0.01, 10000.0, "echosounder ranges up to 10 km"),
+        "p_atm": (50000.0, 200000.0, "atmospheric pressure at sea level is about 101 kPa"),
+        "echo_fov_half_angle": (0.0, 180.0, "a half angle of at most 180 deg (a full sphere)"),
+    },
+}
+
+
+def _bound(file: str, symbol: str):
+    """(low, high, reason) for ``symbol`` of ``file``, or None."""
+    table = BOUNDS.get(file)
+    if not table:
+        return None
+    if symbol in table:
+        return table[symbol]
+    for pattern, bound in table.items():
+        if re.fullmatch(pattern, symbol):
+            return bound
+    return None
 
 
 # --------------------------------------------------------------------------- helpers
@@ -841,6 +945,8 @@ class Parameters:
     folder: Path
     files: tuple[str, ...]
     _digest: str = field(repr=False)
+    #: (file, symbol) -> value applied over the tables by ``load_parameters(..., overrides=...)``.
+    overrides: Mapping[tuple[str, str], Any] = field(default_factory=dict)
 
     def digest(self) -> str:
         """SHA-256 of the raw bytes of every file read, for provenance.
@@ -953,8 +1059,8 @@ def _parse_number(text: str) -> tuple[float | None, str | None]:
     return value, None
 
 
-def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
-                ) -> tuple[dict[str, float], dict[str, int]]:
+def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector,
+                overrides: Mapping[str, Any] | None = None) -> tuple[dict[str, float], dict[str, int]]:
     """Validate one symbol table; return the valid values (angles in rad) and row numbers.
 
     Problems are collected in ``errs``; the values returned are those of the rows
@@ -965,11 +1071,17 @@ def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
     rows = _read_rows(path, raw, HEADER, errs)
     if rows is None:
         return values, row_of
+    overrides = dict(overrides or {})
+    for sym in overrides:
+        if sym not in schema.symbols:
+            errs.add(path, sym, f"override of an unknown symbol; expected one of {sorted(schema.symbols)}")
     for n, cells in rows:
         sym = cells["symbol"]
         if sym == "":
             errs.add(path, n, "empty symbol")
             continue
+        if sym in overrides:
+            cells = dict(cells, value=_override_text(overrides[sym]))
         spec = schema.symbols.get(sym)
         if spec is None:
             errs.add(path, n, f"unknown symbol; expected one of {sorted(schema.symbols)}", sym)
@@ -997,14 +1109,20 @@ def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
                      "cite the paper's text ('paper sec. 2.2'), write 'assumed: <reason>' "
                      "or a literature reference", sym)
             bad = True
+        where = (sym, "override ") if sym in overrides else (n, "")
         value, reason = _parse_number(cells["value"])
         if reason is not None:
-            errs.add(path, n, reason, sym)
+            errs.add(path, where[0], where[1] + reason, sym)
             continue
         rule = _RULES[spec.rule]
         if not rule.check(value):
-            errs.add(path, n, f"value {cells['value']} {spec.unit} out of range: expected "
+            errs.add(path, where[0], f"{where[1]}value {cells['value']} {spec.unit} out of range: expected "
                      f"{rule.text}", sym)
+            continue
+        bound = _bound(schema.file, sym)
+        if bound is not None and not bound[0] <= value <= bound[1]:
+            errs.add(path, where[0], f"{where[1]}value {cells['value']} {spec.unit} out of the plausible range "
+                     f"[{bound[0]:g}, {bound[1]:g}] {spec.unit}: {bound[2]}", sym)
             continue
         if not bad:
             values[sym] = value * math.pi if spec.unit == "pi rad" else value
@@ -1012,6 +1130,15 @@ def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector
         if sym not in row_of:
             errs.add(path, sym, f"missing required symbol (unit {schema.symbols[sym].unit!r})")
     return values, row_of
+
+
+def _override_text(value) -> str:
+    """An override value as the text of a table cell, so that it is parsed like one."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        return repr(value)              # rejected by _parse_number as "not a number"
+    return value if isinstance(value, str) else repr(value)
 
 
 def _parse_optional_nonneg(text: str) -> tuple[float | None, str | None]:
@@ -1234,12 +1361,15 @@ def _digest(raw: Mapping[str, bytes]) -> str:
 
 
 def _resolve(folder: str | os.PathLike) -> Path:
-    path = Path(folder)
+    """Absolute folder: relative paths against the current directory; "params" alone is the project's
+    ``params/`` unless the current directory has its own."""
+    path = Path(folder).expanduser()
     if path.is_absolute():
         return path
-    if path == Path(PARAMS_DIR.name):
+    here = Path.cwd() / path
+    if path == Path(PARAMS_DIR.name) and not here.is_dir():
         return PARAMS_DIR
-    return PROJ_ROOT / path
+    return here
 
 
 RULE_NAMES = tuple(_RULES)
@@ -1304,14 +1434,21 @@ def read_symbol_table(path: str | os.PathLike, symbols: Mapping[str, tuple[str, 
     return values
 
 
-def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
+def load_parameters(folder: str | os.PathLike = "params",
+                    overrides: Mapping[tuple[str, str], Any] | None = None) -> Parameters:
     """Read and validate every parameter table.
 
     Parameters
     ----------
     folder : str or os.PathLike, default "params"
-        Folder holding the tables; a relative path is taken relative to the
-        project root (``study.paths.PROJ_ROOT``), not to the working directory.
+        Folder holding the tables. A relative path is taken relative to the current directory;
+        the default ``"params"`` means the project's ``params/`` (``study.paths.PARAMS_DIR``)
+        unless the current directory has a ``params/`` folder of its own.
+    overrides : mapping (file name, symbol) -> value, optional
+        Values that replace the file's ``value`` cell of those rows, in the file's unit (e.g.
+        ``{("table5_vehicle.csv", "mass"): 180.0}``). Each is validated exactly like the row it
+        replaces (number, rule, plausible range, cross-checks); errors name the file, the symbol
+        and "override". They enter :meth:`Parameters.digest` and :attr:`Parameters.overrides`.
 
     Returns
     -------
@@ -1321,15 +1458,32 @@ def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
     Raises
     ------
     ParameterError
-        If a file is missing or unreadable, a header column is missing, a symbol
-        is missing, unknown or repeated, a value is not a finite number, out of
-        range or has the wrong unit, or a cross-check fails (R2 == 2R, WS_min <
-        WS_max, object buoyancy matching Table 8, points inside their boxes,
-        thruster directions non-zero, rank of H equal to the vehicle dof). All
-        files are checked before raising; the error lists every problem found.
+        If the folder does not exist (one error), a file is missing or unreadable, a header
+        column is missing, a symbol is missing, unknown or repeated, a value is not a finite
+        number, out of its rule or of its plausible range (:data:`BOUNDS`) or has the wrong unit,
+        or a cross-check fails (R2 == 2R, WS_min < WS_max, object buoyancy matching Table 8,
+        points inside their boxes, thruster directions non-zero, rank of H equal to the vehicle
+        dof, solver step dividing the control period, derived displaced volumes inside the hull,
+        thrust margin of the swarm over its static load at least :data:`MIN_THRUST_MARGIN`).
+        All files are checked before raising; the error lists every problem found.
     """
     root = _resolve(folder)
+    if not root.is_dir():
+        raise ParameterError(root, None, "no such folder: expected a folder holding the parameter tables "
+                             f"(like the project's {PARAMS_DIR})")
     errs = _Collector()
+    by_file: dict[str, dict[str, Any]] = {}
+    known_files = {sch.file for sch in SCHEMA.values()} | {
+        importlib.import_module(m).TABLE_FILE for _n, m, _c in _EXTRA_TABLES}
+    for key, value in dict(overrides or {}).items():
+        if not (isinstance(key, tuple) and len(key) == 2 and all(isinstance(k, str) for k in key)):
+            raise ParameterError(root, None, f"override key {key!r}: expected a (file name, symbol) pair, "
+                                 "e.g. ('table5_vehicle.csv', 'mass')")
+        fname, sym = key
+        if fname not in known_files:
+            errs.add(root / fname, sym, f"override of an unknown table; expected one of {sorted(known_files)}")
+            continue
+        by_file.setdefault(fname, {})[sym] = value
     raw: dict[str, bytes] = {}
     values: dict[str, dict[str, float]] = {}
     rows: dict[str, dict[str, int]] = {}
@@ -1349,20 +1503,22 @@ def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
             values[name], rows[name] = {}, {}
             continue
         raw[schema.file] = data
-        values[name], rows[name] = _read_table(path, data, schema, errs)
+        values[name], rows[name] = _read_table(path, data, schema, errs, by_file.get(schema.file))
 
-    overrides: tuple[HydroOverride, ...] | None = ()
+    hydro: tuple[HydroOverride, ...] | None = ()
     opath = root / OVERRIDE_FILE
     if opath.is_file():
         data = opath.read_bytes()
         raw[OVERRIDE_FILE] = data
-        overrides = _read_overrides(opath, data, errs)
+        hydro = _read_overrides(opath, data, errs)
 
     extra_values: dict[str, dict[str, float]] = {}
+    extra_rows: dict[str, dict[str, int]] = {}
     for name, module, _cls in _EXTRA_TABLES:
         mod = importlib.import_module(module)
         schema = _TableSchema(mod.TABLE_FILE, None, {k: _Spec(u, r) for k, (u, r) in mod.SCHEMA.items()})
         path = root / schema.file
+        paths[name] = path
         try:
             data = path.read_bytes()
         except FileNotFoundError:
@@ -1370,18 +1526,84 @@ def load_parameters(folder: str | os.PathLike = "params") -> Parameters:
                      f"{','.join(HEADER)} and symbols {list(schema.symbols)}")
             continue
         raw[schema.file] = data
-        extra_values[name], _ = _read_table(path, data, schema, errs)
+        extra_values[name], extra_rows[name] = _read_table(path, data, schema, errs, by_file.get(schema.file))
 
     derived = _cross_check(values, rows, paths, errs)
+    _check_step(values, rows, extra_values, extra_rows, paths, errs)
     errs.raise_if_any()
     extra = {}
     for name, module, cls in _EXTRA_TABLES:
+        path = paths[name]
         try:
             extra[name] = getattr(importlib.import_module(module), cls).from_values(extra_values[name])
         except ParameterError as exc:
             raise ParameterError(root / exc.file if not Path(exc.file).is_absolute() else exc.file,
                                  exc.row, exc.message, symbol=exc.symbol, others=exc.problems[1:]) from None
+        except (ValueError, TypeError) as exc:       # a relation the table's own class checks
+            raise ParameterError(path, None, str(exc)) from None
 
     tables = _assemble(values, derived)  # every table complete: no problem was found
-    return Parameters(**tables, **extra, hydro_overrides=overrides, folder=root,
-                      files=tuple(sorted(raw)), _digest=_digest(raw))
+    applied = {k: (v.item() if isinstance(v, np.generic) else v) for k, v in dict(overrides or {}).items()}
+    digest_input = dict(raw)
+    if applied:
+        digest_input["<overrides>"] = repr(sorted((f"{f}:{s}", repr(v)) for (f, s), v in applied.items())).encode()
+    params = Parameters(**tables, **extra, hydro_overrides=hydro, folder=root,
+                        files=tuple(sorted(raw)), _digest=_digest(digest_input), overrides=applied)
+    _check_derived(params, rows, paths)
+    return params
+
+
+def _check_step(values, rows, extra_values, extra_rows, paths, errs: _Collector) -> None:
+    """The solver step must not exceed the control period and must divide it (the hook samples on steps)."""
+    step = values.get("simulation", {}).get("step")
+    dt = extra_values.get("control", {}).get("dt")
+    if step is None or dt is None:
+        return
+    ratio = dt / step
+    if step > dt or abs(ratio - round(ratio)) > 1e-6 * max(1.0, ratio):
+        errs.add(paths["simulation"], rows["simulation"]["step"],
+                 f"step = {step!r} s must be at most the control period dt = {dt!r} s of "
+                 f"{paths['control'].name} and divide it (dt/step = {ratio:.6g} is not an integer), so "
+                 "that every control instant falls on a solver step", "step")
+
+
+def _check_derived(p: Parameters, rows, paths) -> None:
+    """Quantities the model derives from the tables, checked now rather than when the model is built."""
+    from mbs_models.system import displaced_volumes
+    from mbs_models.thrusters import max_pure_wrench
+    errs = _Collector()
+    rho, g = p.environment.rho_w, p.environment.g
+    m_total = p.vehicle.mass + N_JOINTS * p.arm.m_l
+    try:
+        vol = displaced_volumes(p)
+    except ValueError:
+        vol = None
+        box = p.vehicle.length * p.vehicle.breadth * p.vehicle.height
+        links = displaced_link_volume(p)
+        lo, hi = links * rho / m_total, (box + links) * rho / m_total
+        errs.add(paths["vehicle_mass"], rows["vehicle_mass"]["trim_ratio"],
+                 f"trim_ratio = {p.vehicle_mass.trim_ratio!r} makes the derived vehicle displaced volume "
+                 f"trim*(m_v + 7 m_l)/rho_w - V_links = "
+                 f"{p.vehicle_mass.trim_ratio * m_total / rho - links:.4g} m^3, outside (0, {box:.4g}] m^3 "
+                 f"(the hull box of {paths['vehicle'].name}): expected {lo:.3g} < trim_ratio <= {hi:.3g} "
+                 "with these masses", "trim_ratio")
+    if vol is not None:
+        w_obj = p.object_mass.weight_in_water(rho, g)                    # > 0 sinks
+        w_veh = (1.0 - p.vehicle_mass.trim_ratio) * m_total * g          # > 0 sinks
+        load = w_obj + N_GRASPS * w_veh
+        direction = [0, 0, -1 if load > 0 else 1, 0, 0, 0]               # NED: up is -z
+        capacity = N_GRASPS * max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, direction)
+        if abs(load) > 0 and capacity < MIN_THRUST_MARGIN * abs(load):
+            errs.add(paths["object_mass"], rows["object_mass"]["mass"],
+                     f"thrust margin {capacity / abs(load):.3g}: the {N_GRASPS} vehicles' pure heave thrust "
+                     f"({capacity:.4g} N, {paths['thrusters'].name}) must be at least {MIN_THRUST_MARGIN:g} x "
+                     f"the static vertical load {abs(load):.4g} N (object weight in water {w_obj:.4g} N + "
+                     f"{N_GRASPS} x I-AUV net weight {w_veh:.4g} N)", "mass")
+    errs.raise_if_any()
+
+
+def displaced_link_volume(p) -> float:
+    """Sum of the arm links' cylinder volumes [m^3] (as :func:`mbs_models.system.displaced_volumes`)."""
+    d = p.dh.d
+    lengths = np.where(d > 0, d, p.link_mass.even_link_length)
+    return float(np.sum(np.pi * (p.arm.d_l / 2.0) ** 2 * lengths))

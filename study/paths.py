@@ -2,14 +2,53 @@
 
 Every module that reads inputs or writes outputs takes its paths from here; nothing
 is written to the current working directory.
+
+``IAUV_REPORTS_DIR`` (environment variable): when set, every output goes under that folder
+instead of ``<project>/reports`` (read once, at import). The tests use it so that they never
+write into the real ``reports/``.
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 PROJ_ROOT = Path(__file__).resolve().parents[1]
 PARAMS_DIR = PROJ_ROOT / "params"
 SCENARIOS_DIR = PARAMS_DIR / "scenarios"
-REPORTS_DIR = PROJ_ROOT / "reports"
-FIGURES_DIR = REPORTS_DIR / "figures"
+STUDY_DEFS_DIR = PARAMS_DIR / "studies"
+
+#: Environment variable that redirects every output folder (tests, scratch runs).
+REPORTS_ENV = "IAUV_REPORTS_DIR"
+REPORTS_DIR = Path(os.environ[REPORTS_ENV]).expanduser().resolve() if os.environ.get(REPORTS_ENV) \
+    else PROJ_ROOT / "reports"
+PAPER_DIR = REPORTS_DIR / "paper"          # the full paper scenario only
+FIGURES_DIR = REPORTS_DIR / "figures"      # its figures
+RUNS_DIR = REPORTS_DIR / "runs"            # `run`: one folder per scenario (and per shortened duration)
+REPRODUCE_DIR = REPORTS_DIR / "reproduce"  # `reproduce` of any other scenario, or of a changed duration
 BENCH_DIR = REPORTS_DIR / "bench"
+STUDIES_DIR = REPORTS_DIR / "studies"
+STEPCHECK_DIR = REPORTS_DIR / "stepcheck"
+REPORT_PDF = REPORTS_DIR / "report.pdf"
+
+
+def duration_tag(duration: float) -> str:
+    """Folder suffix of a run whose duration differs from its scenario's: ``-5s``, ``-2.5s``."""
+    return f"-{duration:g}s"
+
+
+def run_dir(name: str, duration: float | None = None) -> Path:
+    """Output folder of ``run``: ``runs/NAME/`` for the scenario's own duration, else ``runs/NAME-<d>s/``."""
+    return RUNS_DIR / (name if duration is None else name + duration_tag(duration))
+
+
+def reproduce_dirs(name: str, duration: float | None = None) -> tuple[Path, Path]:
+    """(data folder, figures folder) of ``reproduce``.
+
+    Only the full paper scenario writes ``paper/`` and ``figures/``. Any other scenario, and any run
+    whose duration differs from its scenario's, writes ``reproduce/NAME[-<d>s]/`` with its figures in
+    a ``figures/`` sub-folder, so a short check can never be mistaken for the paper's results.
+    """
+    if name == "paper" and duration is None:
+        return PAPER_DIR, FIGURES_DIR
+    out = REPRODUCE_DIR / (name if duration is None else name + duration_tag(duration))
+    return out, out / "figures"

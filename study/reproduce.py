@@ -1,93 +1,109 @@
 """``make reproduce``: run a named scenario end to end and write its results, metrics and figures.
 
-Outputs for scenario NAME (``paper`` by default):
+Outputs for scenario NAME (``paper`` by default), see :func:`study.paths.reproduce_dirs`:
 
-* ``reports/NAME/timeseries.csv`` (control rate), ``reports/NAME/network_log.csv``;
-* ``reports/NAME/metrics.json``: every metric of :mod:`study.metrics` with its unit, plus provenance
-  (package version, git commit, Exudyn version, parameter hash, seed, simulated and wall time);
-* figures as PNG and PDF (``reports/figures/`` for the paper scenario, ``reports/NAME/figures/``
-  otherwise) and a GIF of the transport seen from above.
+* the full paper scenario: ``reports/paper/`` (``timeseries.csv``, ``network_log.csv``,
+  ``metrics.json``, ``summary.json``) and its figures in ``reports/figures/``;
+* any other scenario, or any run whose ``--duration`` differs from its scenario's:
+  ``reports/reproduce/NAME/`` or ``reports/reproduce/NAME-<d>s/`` with the figures in ``figures/``
+  inside it. A short check can therefore never replace or pass for the paper's results.
+
+``metrics.json`` holds every metric of :mod:`study.metrics` with its unit, plus provenance (package
+version, git commit, Exudyn version, parameter hash, seed, simulated and wall time); ``summary.json``
+(CONTRACTS.md) says whether the job completed, its failure, the exact command and the provenance.
+Everything, figures included, is written into temporary folders and renamed into place only when
+complete (:class:`study.outputs.AtomicOutputs`); a diverged or interrupted job leaves the previous
+outputs untouched and its own partial results in ``<folder>.partial-<time>/``.
 """
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 import time
-from importlib import metadata
 
-import exudyn as exu
-
+from study import exits
 from study import metrics as metrics_mod
+from study.outputs import AtomicOutputs, git_commit, provenance as _provenance  # noqa: F401 (git_commit kept public)
 from study.parameters import load_parameters
-from study.paths import FIGURES_DIR, PROJ_ROOT, REPORTS_DIR
+from study.paths import reproduce_dirs
 from study.runner import run_scenario
 from study.scenario import load_scenario
 
 
-def git_commit() -> str:
-    """HEAD commit of the project's repository, with '+dirty' if the tree has changes ('unknown' outside git)."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PROJ_ROOT, capture_output=True, text=True,
-                              check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJ_ROOT,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return head + ("+dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def provenance(parameters, scenario, result) -> dict:
-    try:
-        version = metadata.version("iauv-coop")
-    except metadata.PackageNotFoundError:
-        version = "unknown"
-    return {"package_version": version, "git_commit": git_commit(), "exudyn_version": exu.__version__,
-            "parameters_sha256": parameters.digest(), "scenario": scenario.name,
-            "scenario_file": str(scenario.path.relative_to(PROJ_ROOT)) if scenario.path.is_relative_to(PROJ_ROOT) else str(scenario.path),
-            "seed": scenario.seed, "estimation": scenario.estimation, "noise": scenario.noise,
-            "simulated_time_s": result.simulated_time, "wall_time_s": result.wall_time,
-            "failure": result.failure}
+    """Provenance of one reproduce run (see :func:`study.outputs.provenance`)."""
+    return _provenance(parameters, scenario, result)
 
 
-def output_dirs(name: str):
-    out = REPORTS_DIR / name
-    fig = FIGURES_DIR if name == "paper" else out / "figures"
-    return out, fig
+def output_dirs(name: str, duration: float | None = None):
+    """(data folder, figures folder) of scenario ``name`` (``duration`` None: the scenario's own)."""
+    return reproduce_dirs(name, duration)
 
 
-def reproduce(name: str = "paper", figures: bool = True, animation: bool = True, duration: float | None = None) -> dict:
-    """Run scenario ``name`` and write every output; returns the metrics dict (with provenance)."""
-    sc = load_scenario(name)
-    p = load_parameters()
-    out, fig_dir = output_dirs(sc.name)
-    out.mkdir(parents=True, exist_ok=True)
-    print(f"reproduce: scenario '{sc.name}' ({sc.description}), {sc.duration if duration is None else duration:.0f} s simulated")
-    result = run_scenario(sc, parameters=p, duration=duration, progress=True)
-    result.timeseries.to_csv(out / "timeseries.csv", index=False)
-    result.network_log.to_csv(out / "network_log.csv", index=False)
-    m = metrics_mod.compute(result.timeseries, sc, p, result.network_log)
-    m["provenance"] = provenance(p, sc, result)
-    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
-    written = [out / "timeseries.csv", out / "network_log.csv", out / "metrics.json"]
-    if figures:
-        from study import figures as fig_mod
-        t0 = time.perf_counter()
-        fig_dir.mkdir(parents=True, exist_ok=True)
-        drawn = fig_mod.draw_all(result.timeseries, sc, p, fig_dir)
-        if animation:
-            gif = fig_dir / "animation_top_view.gif"
-            fig_mod.animate_top_view(result.timeseries, sc, p, gif)
-            written.append(gif)
-        print(f"  {len(drawn)} figures in {fig_dir} ({time.perf_counter() - t0:.0f} s)")
-    summary(m, written)
+def reproduce(name="paper", figures: bool = True, animation: bool = True, duration: float | None = None,
+              parameters=None) -> dict:
+    """Run scenario ``name`` (name, path or Scenario) and write every output; returns the metrics (with provenance).
+
+    Raises :class:`study.exits.RunFailed` if the run diverged (its time series and network log are
+    kept in the partial folder) and :class:`study.exits.Interrupted` on Ctrl-C.
+    """
+    from study.scenario import Scenario
+    sc = name if isinstance(name, Scenario) else load_scenario(name)
+    p = load_parameters() if parameters is None else parameters
+    if duration is not None and abs(float(duration) - sc.duration) < 1e-9:
+        duration = None
+    out_dir, fig_dir = output_dirs(sc.name, duration)
+    T = sc.duration if duration is None else float(duration)
+    targets = {"data": out_dir}
+    if figures and fig_dir.parent != out_dir:
+        targets["figures"] = fig_dir
+    print(f"reproduce: scenario '{sc.name}' ({sc.description}), {T:g} s simulated -> {out_dir}")
+    with AtomicOutputs(targets) as out:
+        tmp_fig = out.dir("figures") if "figures" in targets else out.path / "figures"
+        try:
+            result = run_scenario(sc, parameters=p, duration=duration, progress=True)
+        except exits.Interrupted as exc:
+            if exc.result is not None:
+                _write_data(out.path, exc.result)
+                exc.folder = out.abandon(exc.message, {"provenance": provenance(p, sc, exc.result)})
+            raise
+        _write_data(out.path, result)
+        if result.failure is not None:
+            folder = out.abandon(result.failure, {"provenance": provenance(p, sc, result)})
+            raise exits.RunFailed(result.failure, folder)
+        m = metrics_mod.compute(result.timeseries, sc, p, result.network_log)
+        m["provenance"] = provenance(p, sc, result)
+        (out.path / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
+        files = ["timeseries.csv", "network_log.csv", "metrics.json", "summary.json"]
+        n_fig = 0
+        if figures:
+            from study import figures as fig_mod
+            t0 = time.perf_counter()
+            tmp_fig.mkdir(parents=True, exist_ok=True)
+            drawn = fig_mod.draw_all(result.timeseries, sc, p, tmp_fig)
+            n_fig = len(drawn)
+            if animation:
+                fig_mod.animate_top_view(result.timeseries, sc, p, tmp_fig / "animation_top_view.gif")
+            print(f"  {n_fig} figures drawn ({time.perf_counter() - t0:.0f} s)")
+        replaced = out.commit({"provenance": m["provenance"], "scenario": sc.name,
+                               "duration_s": T, "full_scenario": duration is None,
+                               "files": files, "n_figures": n_fig,
+                               "figures_folder": str(fig_dir) if figures else None})
+    summary(m, [out_dir / f for f in files] + ([fig_dir] if figures else []))
+    for path in replaced:
+        print(f"  replaced the previous results in {path}")
     return m
+
+
+def _write_data(folder, result) -> None:
+    result.timeseries.to_csv(folder / "timeseries.csv", index=False)
+    result.network_log.to_csv(folder / "network_log.csv", index=False)
 
 
 def summary(m: dict, files) -> None:
     """One screen: the main metrics and where the files are."""
     pv = m["provenance"]
-    status = "completed" if pv["failure"] is None else f"STOPPED: {pv['failure']}"
+    status = "completed" if pv.get("failure") is None else f"STOPPED: {pv['failure']}"
     print(f"\n{status}: {pv['simulated_time_s']:.0f} s simulated in {pv['wall_time_s']:.0f} s wall "
           f"(seed {pv['seed']}, {pv['estimation']} estimation)")
     fd = m["final_distance_to_gd"]["value"]

@@ -6,15 +6,20 @@ speed) stops with a message naming the time and the cause and keeps the results 
 """
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import exudyn as exu
 import pandas as pd
 
 from mbs_models.system import rotation_to_rpy
+from study import exits
 from study.parameters import load_parameters
 from study.recorder import Recorder
 from study.scenario import Scenario, load_scenario
@@ -175,13 +180,31 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
 
     model.add_prestep(hook)
     settings = model.simulation_settings(T)
+    interrupted = False
+    solver_log = ""
     try:
         hook(model.mbs, 0.0)                           # the first control period acts on the initial state
-        exu.SolveDynamic(model.mbs, settings)
+        with _solver_output() as log:
+            exu.SolveDynamic(model.mbs, settings)
+        solver_log = log.text
+    except KeyboardInterrupt:                          # Ctrl-C outside the solver (or not wrapped)
+        interrupted = True
     except Exception as exc:                           # the solver gave up: keep what was stored
-        if state["failure"] is None:
-            state["failure"] = f"solver failed at t = {model.mbs.systemData.GetTime():.2f} s: {exc}"
+        # Exudyn wraps whatever the pre-step hook raised (ModelError/SystemError): a Ctrl-C that
+        # arrived in the hook is recognised through the SIGINT flag or the exception chain
+        if exits.caused_by_interrupt(exc):
+            interrupted = True
+        elif state["failure"] is None:
+            state["failure"] = f"solver failed at t = {model.mbs.systemData.GetTime():.2f} s: {_one_line(exc)}"
     t_end = model.mbs.systemData.GetTime()
+    if interrupted:
+        if progress:
+            print(file=sys.stderr)
+        result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
+                           bandwidth=world.network.bandwidth(t_end), failure=None,
+                           simulated_time=t_end, wall_time=time.perf_counter() - wall0, world=world)
+        result.failure = f"interrupted by Ctrl-C at t = {t_end:.2f} s"
+        raise exits.Interrupted(result.failure, result=result)
     if state["failure"] is None and t_end < T - 1e-6:
         state["failure"] = f"solver stopped at t = {t_end:.2f} s before the end ({T} s)"
     if state["failure"] is None and state["next"] <= T + 1e-9:
@@ -195,36 +218,110 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
     result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
                        bandwidth=world.network.bandwidth(t_end), failure=state["failure"],
                        simulated_time=t_end, wall_time=wall, world=world)
+    if solver_log.strip() and result.failure is None:
+        print(solver_log.rstrip(), file=sys.stderr)   # the solver's own warnings, if any
     if result.failure and raise_on_failure:
         raise SimulationDiverged(result.failure, result)
     return result
 
 
+def _one_line(exc: BaseException) -> str:
+    """The cause of a solver exception on one line (the hook's own exception if it wrapped one)."""
+    inner = exc.__cause__ or exc
+    text = f"{type(inner).__name__}: {inner}" if inner is not exc else str(exc)
+    return " ".join(text.split("\n")[0].split()) or type(exc).__name__
+
+
+class _SolverLog:
+    text = ""
+
+
+@contextlib.contextmanager
+def _solver_output():
+    """Collect what Exudyn prints while solving (its failure banner would bury the one-line cause).
+
+    The text is kept in the returned object; the runner prints it after a completed run (so warnings
+    stay visible) and drops it when the run stopped, whose cause it reports itself.
+    """
+    log = _SolverLog()
+    fd, name = tempfile.mkstemp(prefix="iauv-exudyn-", suffix=".log")
+    os.close(fd)
+    config = getattr(exu, "config", None)
+    try:
+        console = config.printToConsole
+        config.printToConsole = False
+        exu.SetWriteToFile(name, True, False, True)
+    except Exception:                                 # older Exudyn: leave its console output alone
+        os.unlink(name)
+        yield log
+        return
+    try:
+        yield log
+    finally:
+        exu.SetWriteToFile("", False)
+        config.printToConsole = console
+        try:
+            log.text = Path(name).read_text(errors="replace")
+        finally:
+            os.unlink(name)
+
+
 def run_and_write(scenario, duration: float | None = None, parameters=None) -> RunResult:
-    """Run a scenario with a progress line and write ``reports/runs/<name>/``.
+    """Run a scenario with a progress line and write ``reports/runs/<name>/`` atomically.
 
     Files: ``timeseries.csv`` (control rate), ``network_log.csv`` (every send, delivery and loss),
-    ``summary.json`` (outcome, timing, acoustic load). A diverged run writes what it has and says so.
+    ``summary.json`` (completed, failure, command, provenance, timing, acoustic load).
+
+    The folder is ``runs/NAME/`` for the scenario's own duration and ``runs/NAME-<d>s/`` when
+    ``duration`` differs, so a shortened run never replaces the full one. It is written aside and
+    renamed into place only when complete (:class:`study.outputs.AtomicOutputs`), and the previous
+    folder it replaced is named on the console. A diverged run raises :class:`study.exits.RunFailed`
+    and Ctrl-C raises :class:`study.exits.Interrupted`; both keep the previous folder untouched and
+    leave what was computed in ``runs/NAME[-<d>s].partial-<time>/`` with ``completed: false``.
     """
-    import json
-    from study.paths import REPORTS_DIR
+    from study.outputs import AtomicOutputs, provenance
+    from study.paths import run_dir
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     p = load_parameters() if parameters is None else parameters
-    print(f"scenario '{sc.name}': {sc.description}")
-    result = run_scenario(sc, parameters=p, duration=duration, progress=True)
-    out = REPORTS_DIR / "runs" / sc.name
-    out.mkdir(parents=True, exist_ok=True)
-    result.timeseries.to_csv(out / "timeseries.csv", index=False)
-    result.network_log.to_csv(out / "network_log.csv", index=False)
-    summary = {
-        "scenario": sc.name, "failure": result.failure, "simulated_time": result.simulated_time,
-        "wall_time": result.wall_time, "real_time_factor": result.simulated_time / result.wall_time,
+    if duration is not None and abs(float(duration) - sc.duration) < 1e-9:
+        duration = None
+    target = run_dir(sc.name, duration)
+    T = sc.duration if duration is None else float(duration)
+    print(f"scenario '{sc.name}': {sc.description}; {T:g} s simulated -> {target}")
+    with AtomicOutputs(target) as out:
+        try:
+            result = run_scenario(sc, parameters=p, duration=duration, progress=True)
+        except exits.Interrupted as exc:
+            if exc.result is not None:
+                _write_run(out.path, exc.result)
+                exc.folder = out.abandon(exc.message, _run_summary(exc.result, p, sc, provenance))
+            raise
+        _write_run(out.path, result)
+        summary = _run_summary(result, p, sc, provenance)
+        if result.failure is not None:
+            folder = out.abandon(result.failure, summary)
+            raise exits.RunFailed(result.failure, folder)
+        replaced = out.commit(summary)
+    print(f"  completed; {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s wall")
+    if replaced:
+        print(f"  replaced the previous results in {target}")
+    print(f"  files: {target / 'timeseries.csv'}, {target / 'network_log.csv'}, {target / 'summary.json'}")
+    return result
+
+
+def _write_run(folder: Path, result: RunResult) -> None:
+    result.timeseries.to_csv(folder / "timeseries.csv", index=False)
+    result.network_log.to_csv(folder / "network_log.csv", index=False)
+
+
+def _run_summary(result: RunResult, p, sc, provenance) -> dict:
+    return {
+        "scenario": sc.name, "simulated_time": result.simulated_time,
+        "wall_time": result.wall_time,
+        "real_time_factor": result.simulated_time / result.wall_time if result.wall_time > 0 else None,
+        "rows": int(len(result.timeseries)),
         "acoustic_bytes_per_second": {("surface" if k < 0 else f"vehicle{k + 1}"): {"sent": b.sent, "received": b.received}
                                       for k, b in result.bandwidth.items()},
         "parameters_sha256": p.digest(), "seed": sc.seed, "estimation": sc.estimation, "noise": sc.noise,
+        "provenance": provenance(p, sc, result),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    status = "completed" if result.failure is None else f"STOPPED: {result.failure}"
-    print(f"  {status}; {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s wall")
-    print(f"  files: {out / 'timeseries.csv'}, {out / 'network_log.csv'}, {out / 'summary.json'}")
-    return result

@@ -31,20 +31,32 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     [[obstacles]]                # zero or more spheres
     centre = [x, y, z]
     radius = 2.0
+
+Validation (:func:`load_scenario`): every key at every depth must be one of the schema's (a top-level
+key written after a ``[table]`` header lands in that table and is reported there), with the right
+type, finite, and within the bounds below; the geometry must make the task meaningful (object and
+desired path below the surface, surface vehicle not above it, no obstacle enclosing the object or
+the start or end of the path, obstacles not overlapping each other); the name must be a plain
+identifier equal to the file name. Errors name the file and the key path (``trajectory.speed``,
+``obstacles[1].radius``) and what was expected.
 """
 from __future__ import annotations
 
+import copy
 import math
+import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
+from study.exits import InputError
 from study.paths import SCENARIOS_DIR
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario file is missing or holds an inadmissible entry (names the file and the key)."""
 
 
@@ -93,32 +105,163 @@ class Scenario:
     surface_offset: np.ndarray
     obstacles: tuple
     path: Path
+    overrides: Mapping[str, Any] = field(default_factory=dict)   # dotted key path -> value applied at load
 
 
-def _vec3(doc, key, file, where):
-    v = doc.get(key)
-    if not (isinstance(v, list) and len(v) == 3 and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                       and math.isfinite(x) for x in v)):
-        raise ScenarioError(f"{file}: '{where}{key}' must be a list of 3 finite numbers, got {v!r}")
-    return np.array(v, dtype=float)
+# --------------------------------------------------------------------------- bounds
+# Validation constants: what a scenario may ask of this model. They are not physics (the physics is in
+# params/); they reject inputs that cannot simulate meaningfully, each with its reason.
+
+#: Longest simulated time [s]. The time series is preallocated at the control rate (about 300 columns
+#: per row at Delta t = 0.1 s: 6 h is 216 000 rows, about 0.5 GB); the paper's mission takes 520 s.
+MAX_DURATION_S = 21600.0
+#: Largest |x|, |y| of any position [m]: the acoustic positioning of the paper (USBL, modems) works
+#: over a few km; beyond 10 km the scenario is a typo.
+MAX_HORIZONTAL_M = 10000.0
+#: Deepest position [m]: small I-AUVs of the paper's class are rated for a few hundred metres; 6000 m
+#: is the full ocean depth of work-class vehicles.
+MAX_DEPTH_M = 6000.0
+#: Fastest desired path speed [m/s]: I-AUVs transport at 0.1-1 m/s; 2 m/s is beyond any of them.
+MAX_SPEED_MPS = 2.0
+#: Largest obstacle radius [m] (the paper's spheres have 2 m).
+MAX_OBSTACLE_RADIUS_M = 1000.0
+#: Most obstacles: each adds columns per vehicle to the time series and a sensor query per step.
+MAX_OBSTACLES = 50
+#: Largest seed (numpy Generator seeds are non-negative integers; TOML integers are 64-bit).
+MAX_SEED = 2 ** 63 - 1
+#: Plain identifier: scenario names become folder names under reports/.
+NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
+ESTIMATION_MODES = ("decentralized", "ideal")
 
 
-def _num(doc, key, file, where, positive=False, nonneg=False, default=None):
-    v = doc.get(key, default)
-    if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-        raise ScenarioError(f"{file}: '{where}{key}' must be a finite number, got {v!r}")
-    if positive and not v > 0:
-        raise ScenarioError(f"{file}: '{where}{key}' must be > 0, got {v!r}")
-    if nonneg and not v >= 0:
-        raise ScenarioError(f"{file}: '{where}{key}' must be >= 0, got {v!r}")
-    return float(v)
+# --------------------------------------------------------------------------- schema
+@dataclass(frozen=True)
+class _Key:
+    kind: str                      # "number", "int", "bool", "str", "vec3", "table", "tables"
+    required: bool = True
+    default: Any = None
+    lo: float | None = None        # bounds of a number (inclusive unless lo_open)
+    hi: float | None = None
+    lo_open: bool = False
+    choices: tuple = ()
+    children: Mapping[str, "_Key"] | None = None
+    text: str = ""                 # what is expected, in words
 
 
-def _table(doc, key, file):
-    t = doc.get(key)
-    if not isinstance(t, dict):
-        raise ScenarioError(f"{file}: missing table [{key}]")
-    return t
+_POS = _Key("vec3", text=f"[x, y, z] in m, |x|, |y| <= {MAX_HORIZONTAL_M:g}, z <= {MAX_DEPTH_M:g} (NED, z down)")
+
+#: Every key a scenario file may hold (key -> spec); nested tables through ``children``.
+SCHEMA: Mapping[str, _Key] = {
+    "name": _Key("str", text="a plain identifier ([a-z][a-z0-9_]*) equal to the file name"),
+    "description": _Key("str", required=False, default="", text="one line of text"),
+    "duration": _Key("number", lo=0.0, lo_open=True, hi=MAX_DURATION_S, text="simulated time in s"),
+    "seed": _Key("int", lo=0, hi=MAX_SEED, text="a non-negative integer"),
+    "estimation": _Key("str", required=False, default="decentralized", choices=ESTIMATION_MODES),
+    "noise": _Key("bool", required=False, default=True, text="true or false"),
+    "object": _Key("table", children={
+        "position": _POS,
+        "yaw": _Key("number", required=False, default=0.0, lo=-2 * math.pi, hi=2 * math.pi, text="rad"),
+    }),
+    "trajectory": _Key("table", children={
+        "start": _POS, "end": _POS,
+        "speed": _Key("number", lo=0.0, hi=MAX_SPEED_MPS, text="m/s"),
+        "t_start": _Key("number", required=False, default=0.0, lo=0.0, hi=MAX_DURATION_S, text="s"),
+    }),
+    "surface_vehicle": _Key("table", children={
+        "offset": _Key("vec3", text="[x, y, z] in m: surface vehicle position relative to G_d"),
+    }),
+    "obstacles": _Key("tables", required=False, default=(), children={
+        "centre": _POS,
+        "radius": _Key("number", lo=0.0, lo_open=True, hi=MAX_OBSTACLE_RADIUS_M, text="m"),
+    }),
+}
+
+
+class _Checker:
+    """Validates a parsed TOML document against :data:`SCHEMA`; errors name file and key path."""
+
+    def __init__(self, path: Path, overridden=()):
+        self.path = path
+        self.overridden = set(overridden)
+
+    def fail(self, where: str, message: str):
+        tag = " (override)" if where in self.overridden else ""
+        raise ScenarioError(f"{self.path}: '{where}'{tag}: {message}")
+
+    def table(self, doc: dict, schema: Mapping[str, _Key], prefix: str) -> dict:
+        unknown = sorted(set(doc) - set(schema))
+        if unknown:
+            where = prefix + unknown[0]
+            hint = ""
+            if prefix and unknown[0] in SCHEMA:
+                hint = (f" ('{unknown[0]}' is a top-level key: written after the [{prefix.rstrip('.').split('[')[0]}] "
+                        "header it belongs to that table; move it above the first table)")
+            self.fail(where, f"unknown key{hint}; expected one of {sorted(schema)}")
+        out = {}
+        for key, spec in schema.items():
+            where = prefix + key
+            if key not in doc:
+                if spec.required:
+                    what = f"[{where}] table" if spec.kind == "table" else f"key ({self.expected(spec)})"
+                    raise ScenarioError(f"{self.path}: missing {what} '{where}'")
+                out[key] = spec.default
+                continue
+            out[key] = self.value(doc[key], spec, where)
+        return out
+
+    @staticmethod
+    def expected(spec: _Key) -> str:
+        if spec.kind in ("number", "int"):
+            lo = "" if spec.lo is None else f"{spec.lo:g} {'<' if spec.lo_open else '<='} "
+            hi = "" if spec.hi is None else f" <= {spec.hi:g}"
+            kind = "an integer" if spec.kind == "int" else "a finite number"
+            unit = f" ({spec.text})" if spec.text and spec.kind == "number" else ""
+            return f"{kind}, {lo}value{hi}{unit}"
+        if spec.choices:
+            return f"one of {list(spec.choices)}"
+        return spec.text or spec.kind
+
+    def value(self, v, spec: _Key, where: str):
+        if spec.kind == "table":
+            if not isinstance(v, dict):
+                self.fail(where, f"expected a table [{where}], got {v!r}")
+            return self.table(v, spec.children, where + ".")
+        if spec.kind == "tables":
+            if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
+                self.fail(where, f"expected an array of tables ([[{where}]] sections), got {v!r}")
+            if len(v) > MAX_OBSTACLES:
+                self.fail(where, f"{len(v)} entries: at most {MAX_OBSTACLES}")
+            return tuple(self.table(x, spec.children, f"{where}[{k}].") for k, x in enumerate(v))
+        if spec.kind == "bool":
+            if not isinstance(v, bool):
+                self.fail(where, f"expected true or false, got {v!r}")
+            return v
+        if spec.kind == "str":
+            if not isinstance(v, str):
+                self.fail(where, f"expected a string ({self.expected(spec)}), got {v!r}")
+            if spec.choices and v not in spec.choices:
+                self.fail(where, f"expected one of {list(spec.choices)}, got {v!r}")
+            if "\n" in v:
+                self.fail(where, "expected one line of text")
+            return v
+        if spec.kind == "vec3":
+            if not (isinstance(v, list) and len(v) == 3 and all(_is_number(x) for x in v)):
+                self.fail(where, f"expected a list of 3 finite numbers ({spec.text}), got {v!r}")
+            return np.array(v, dtype=float)
+        if spec.kind == "int":
+            if isinstance(v, bool) or not isinstance(v, int):
+                self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
+        elif not _is_number(v):
+            self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
+        lo_bad = spec.lo is not None and (v <= spec.lo if spec.lo_open else v < spec.lo)
+        hi_bad = spec.hi is not None and v > spec.hi
+        if lo_bad or hi_bad:
+            self.fail(where, f"{v!r} out of range: expected {self.expected(spec)}")
+        return int(v) if spec.kind == "int" else float(v)
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def scenario_path(name: str) -> Path:
@@ -131,51 +274,167 @@ def available_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIOS_DIR.glob("*.toml"))
 
 
-def load_scenario(name_or_path) -> Scenario:
-    """Load and validate a scenario by name (``params/scenarios/<name>.toml``) or by path."""
-    path = Path(name_or_path)
-    if path.suffix != ".toml":
-        path = scenario_path(str(name_or_path))
+_PATH_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?$")
+
+
+def _split_key_path(key: str) -> list:
+    """``'obstacles[1].radius'`` or ``'obstacles.1.radius'`` -> ``['obstacles', 1, 'radius']``."""
+    parts: list = []
+    for chunk in str(key).split("."):
+        if chunk.isdigit():
+            parts.append(int(chunk))
+            continue
+        m = _PATH_PART.match(chunk)
+        if not m:
+            return []
+        parts.append(m.group(1))
+        if m.group(2) is not None:
+            parts.append(int(m.group(2)))
+    return parts
+
+
+def _canonical(parts: list) -> str:
+    out = ""
+    for p in parts:
+        out += f"[{p}]" if isinstance(p, int) else (("." if out else "") + p)
+    return out
+
+
+def _plain(value):
+    """numpy scalars and arrays, tuples -> plain Python values as TOML would give them."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (np.ndarray, tuple)):
+        return [_plain(x) for x in list(value)]
+    if isinstance(value, list):
+        return [_plain(x) for x in value]
+    return value
+
+
+def _apply_overrides(doc: dict, overrides: Mapping[str, Any], path: Path) -> dict[str, Any]:
+    """Set each dotted key path of ``overrides`` in ``doc``; returns canonical path -> value."""
+    applied = {}
+    for key, value in overrides.items():
+        parts = _split_key_path(key)
+        if not parts or not isinstance(parts[0], str):
+            raise ScenarioError(f"{path}: override '{key}': not a key path (expected e.g. 'trajectory.speed' "
+                                "or 'obstacles[0].radius')")
+        where = _canonical(parts)
+        node, spec_map = doc, SCHEMA
+        for depth, part in enumerate(parts[:-1]):
+            sofar = _canonical(parts[:depth + 1])
+            if isinstance(part, int):
+                if not isinstance(node, list) or not 0 <= part < len(node):
+                    n = len(node) if isinstance(node, list) else 0
+                    raise ScenarioError(f"{path}: override '{where}': index {part} out of range: the file has "
+                                        f"{n} entr{'y' if n == 1 else 'ies'} in '{_canonical(parts[:depth])}'")
+                node = node[part]
+                continue
+            spec = spec_map.get(part) if spec_map is not None else None
+            if spec is None or spec.kind not in ("table", "tables"):
+                raise ScenarioError(f"{path}: override '{where}': '{sofar}' is not a table of the scenario "
+                                    f"schema; expected a path through {sorted(k for k, s in SCHEMA.items() if s.children)}")
+            if spec.kind == "tables" and not (depth + 1 < len(parts) - 1 or isinstance(parts[depth + 1], int)):
+                raise ScenarioError(f"{path}: override '{where}': '{sofar}' is an array: give an index, "
+                                    f"e.g. '{sofar}[0].radius'")
+            node = node.setdefault(part, {} if spec.kind == "table" else [])
+            spec_map = spec.children
+        last = parts[-1]
+        if isinstance(last, int) or not isinstance(node, dict):
+            raise ScenarioError(f"{path}: override '{where}': must end in a key, not an index")
+        if spec_map is not None and last not in spec_map:
+            raise ScenarioError(f"{path}: override '{where}': unknown key; expected one of {sorted(spec_map)}")
+        node[last] = _plain(value)
+        applied[where] = _plain(value)
+    return applied
+
+
+def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Load and validate a scenario by name (``params/scenarios/<name>.toml``) or by path.
+
+    Parameters
+    ----------
+    name_or_path : str or path
+        A plain identifier (a shipped scenario) or a path to a ``.toml`` file.
+    overrides : mapping, optional
+        Dotted TOML key path -> value (``{"trajectory.speed": 0.2, "obstacles[0].radius": 3.0}``),
+        applied to the file's document before validation and validated exactly like the file's keys
+        (errors say "(override)"). Recorded in :attr:`Scenario.overrides`.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and the key path and what was expected (see the module docstring).
+    """
+    text = str(name_or_path)
+    is_path = isinstance(name_or_path, Path) or text.endswith(".toml") or "/" in text or "\\" in text
+    if is_path:
+        path = Path(name_or_path)
+    else:
+        if not NAME_PATTERN.fullmatch(text):
+            raise ScenarioError(f"scenario name {text!r} is not a plain identifier ([a-z][a-z0-9_]*); "
+                                f"available: {available_scenarios()} (or give a path to a .toml file)")
+        path = scenario_path(text)
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario; available: {available_scenarios()}")
+        raise ScenarioError(f"{path}: no such scenario file; available: {available_scenarios()}")
     try:
-        doc = tomllib.loads(path.read_text())
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    known = {"name", "description", "duration", "seed", "estimation", "noise", "object", "trajectory",
-             "surface_vehicle", "obstacles"}
-    unknown = sorted(set(doc) - known)
-    if unknown:
-        raise ScenarioError(f"{path}: unknown key(s) {unknown}; expected {sorted(known)}")
-    name = doc.get("name")
-    if name != path.stem:
-        raise ScenarioError(f"{path}: 'name' must equal the file name {path.stem!r}, got {name!r}")
-    estimation = doc.get("estimation", "decentralized")
-    if estimation not in ("decentralized", "ideal"):
-        raise ScenarioError(f"{path}: 'estimation' must be 'decentralized' or 'ideal', got {estimation!r}")
-    noise = doc.get("noise", True)
-    if not isinstance(noise, bool):
-        raise ScenarioError(f"{path}: 'noise' must be true or false, got {noise!r}")
-    seed = doc.get("seed")
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ScenarioError(f"{path}: 'seed' must be a non-negative integer, got {seed!r}")
-    obj = _table(doc, "object", path)
-    tr = _table(doc, "trajectory", path)
-    sv = _table(doc, "surface_vehicle", path)
-    obstacles = []
-    for k, o in enumerate(doc.get("obstacles", [])):
-        if not isinstance(o, dict):
-            raise ScenarioError(f"{path}: obstacles[{k}] must be a table")
-        obstacles.append(Obstacle(_vec3(o, "centre", path, f"obstacles[{k}]."),
-                                  _num(o, "radius", path, f"obstacles[{k}].", positive=True)))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read the file ({exc})") from None
+    applied = {}
+    if overrides:
+        doc = copy.deepcopy(doc)
+        applied = _apply_overrides(doc, overrides, path)
+    chk = _Checker(path, applied)
+    v = chk.table(doc, SCHEMA, "")
+    if not NAME_PATTERN.fullmatch(v["name"]):
+        chk.fail("name", f"{v['name']!r} is not a plain identifier ([a-z][a-z0-9_]*)")
+    if v["name"] != path.stem:
+        chk.fail("name", f"must equal the file name {path.stem!r}, got {v['name']!r}")
+    _check_geometry(chk, v)
+    obj, tr, sv = v["object"], v["trajectory"], v["surface_vehicle"]
     return Scenario(
-        name=name, description=str(doc.get("description", "")),
-        duration=_num(doc, "duration", path, "", positive=True), seed=seed,
-        estimation=estimation, noise=noise,
-        object_position=_vec3(obj, "position", path, "object."),
-        object_yaw=_num(obj, "yaw", path, "object.", default=0.0),
-        trajectory=Trajectory(_vec3(tr, "start", path, "trajectory."), _vec3(tr, "end", path, "trajectory."),
-                              _num(tr, "speed", path, "trajectory.", nonneg=True),
-                              _num(tr, "t_start", path, "trajectory.", nonneg=True, default=0.0)),
-        surface_offset=_vec3(sv, "offset", path, "surface_vehicle."),
-        obstacles=tuple(obstacles), path=path)
+        name=v["name"], description=v["description"], duration=v["duration"], seed=v["seed"],
+        estimation=v["estimation"], noise=v["noise"],
+        object_position=obj["position"], object_yaw=obj["yaw"],
+        trajectory=Trajectory(tr["start"], tr["end"], tr["speed"], tr["t_start"]),
+        surface_offset=sv["offset"],
+        obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
+        path=path, overrides=applied)
+
+
+def _check_geometry(chk: _Checker, v: dict) -> None:
+    """Positions inside the bounds, below the surface, and obstacles that leave the task meaningful."""
+    points = {"object.position": v["object"]["position"], "trajectory.start": v["trajectory"]["start"],
+              "trajectory.end": v["trajectory"]["end"]}
+    for k, o in enumerate(v["obstacles"]):
+        points[f"obstacles[{k}].centre"] = o["centre"]
+    for where, p in points.items():
+        if np.any(np.abs(p[:2]) > MAX_HORIZONTAL_M) or p[2] > MAX_DEPTH_M:
+            chk.fail(where, f"{p.tolist()} out of range: expected |x|, |y| <= {MAX_HORIZONTAL_M:g} m and "
+                     f"z <= {MAX_DEPTH_M:g} m")
+    for where in ("object.position", "trajectory.start", "trajectory.end"):
+        if not points[where][2] > 0:
+            chk.fail(where, f"z = {points[where][2]:g} m is at or above the surface (NED: z down, the "
+                     "surface is z = 0): expected z > 0")
+    off = v["surface_vehicle"]["offset"]
+    for end in ("start", "end"):
+        z = v["trajectory"][end][2] + off[2]
+        if z < -1e-9:
+            chk.fail("surface_vehicle.offset", f"puts the surface vehicle {-z:g} m above the surface at the "
+                     f"path {end} (its z = trajectory.{end} z + offset z = {z:g} m): expected z >= 0")
+    obstacles = v["obstacles"]
+    for k, o in enumerate(obstacles):
+        for what in ("object.position", "trajectory.start", "trajectory.end"):
+            d = float(np.linalg.norm(points[what] - o["centre"]))
+            if d <= o["radius"]:
+                chk.fail(f"obstacles[{k}]", f"sphere (centre {o['centre'].tolist()}, radius {o['radius']:g} m) "
+                         f"encloses {what} {points[what].tolist()} (distance {d:.3g} m): expected every "
+                         "obstacle clear of the object and of the start and end of the path")
+        for j in range(k):
+            d = float(np.linalg.norm(obstacles[j]["centre"] - o["centre"]))
+            if d < obstacles[j]["radius"] + o["radius"]:
+                chk.fail(f"obstacles[{k}]", f"overlaps obstacles[{j}]: centres {d:.3g} m apart, radii sum "
+                         f"{obstacles[j]['radius'] + o['radius']:g} m: expected separate spheres")

@@ -1,0 +1,194 @@
+"""Exit status of every command, the errors that map onto it, and Ctrl-C handling.
+
+Exit codes of ``python -m study ...`` (and of every make target, which passes them through):
+
+====  ==========================================================================================
+0     the job completed; its outputs are in place
+1     the job ran but failed: a diverged or failed simulation (its time and cause on one line),
+      or outputs that could not be written; earlier outputs are untouched
+2     bad input (parameter table, scenario file, override or command-line argument): the message
+      names the file and row, the TOML key path or the argument, and what was expected; nothing
+      was simulated
+130   interrupted by Ctrl-C (SIGINT): stopped within a second, earlier outputs untouched, the part
+      that was complete kept in a folder marked incomplete
+====  ==========================================================================================
+
+Ctrl-C inside Exudyn: a pre-step function that raises stops ``SolveDynamic``, but the solver hands
+the exception back wrapped (a ``SystemError``/``ModelError``), so a ``KeyboardInterrupt`` raised in
+the hook would look like a solver failure. :func:`sigint_guard` therefore installs a SIGINT handler
+that records the request (:func:`interrupt_requested`) before raising :class:`Interrupted`; code that
+catches a solver exception asks :func:`interrupt_requested` (or :func:`caused_by_interrupt`) and
+re-raises :class:`Interrupted`. Inside :func:`critical` (renaming result folders into place) the
+interrupt is deferred to the end of the block, so a folder swap is never cut in half.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import sys
+import threading
+import time
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+#: One paragraph for ``--help`` epilogs and the README.
+EXIT_CODES_HELP = (
+    "exit status: 0 completed; 1 run diverged or failed (time and cause on one line), or outputs "
+    "could not be written; 2 bad input (file and row, TOML key or argument named); 130 interrupted "
+    "by Ctrl-C (earlier outputs untouched, the complete part kept in a folder marked incomplete)")
+
+
+class InputError(ValueError):
+    """Bad input (exit 2): the message names the file and row, the key path or the argument."""
+
+
+class RunFailed(RuntimeError):
+    """A job ran and failed (exit 1); ``failure`` is the one-line cause, ``folder`` the partial results."""
+
+    def __init__(self, failure: str, folder=None):
+        super().__init__(failure)
+        self.failure = failure
+        self.folder = folder
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (exit 130). ``folder`` is where the complete part of the job was kept, if anywhere."""
+
+    def __init__(self, message: str = "interrupted by Ctrl-C", folder=None, result=None):
+        super().__init__(message)
+        self.message = message
+        self.folder = folder
+        self.result = result
+
+
+#: Seconds the watchdog waits for the Python-level handler before it stops the process itself.
+HARD_STOP_GRACE_S = 0.5
+
+
+class _State:
+    requested = False
+    critical_depth = 0
+    deferred = False
+    installed = False
+    handled = 0                 # SIGINTs seen by the Python-level handler
+    hard_stop = []              # callables run by the watchdog before it ends the process
+
+
+def on_hard_stop(callback):
+    """Register ``callback()`` to run if the watchdog has to end the process (returns an unregister function)."""
+    _state.hard_stop.append(callback)
+
+    def remove():
+        if callback in _state.hard_stop:
+            _state.hard_stop.remove(callback)
+    return remove
+
+
+_state = _State()
+
+
+def interrupt_requested() -> bool:
+    """Whether SIGINT arrived since :func:`sigint_guard` was entered (or :func:`reset_interrupt`)."""
+    return _state.requested
+
+
+def reset_interrupt() -> None:
+    _state.requested = False
+    _state.deferred = False
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """True if ``exc`` is, wraps or was caused by a KeyboardInterrupt, or SIGINT was requested."""
+    if _state.requested:
+        return True
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _handler(signum, frame):
+    _state.requested = True
+    _state.handled += 1
+    if _state.critical_depth > 0:
+        _state.deferred = True
+        return
+    raise Interrupted()
+
+
+@contextlib.contextmanager
+def sigint_guard():
+    """Install the SIGINT handler of this module for the duration of the block (main thread only)."""
+    if threading.current_thread() is not threading.main_thread() or _state.installed:
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, _handler)
+    _state.installed = True
+    reset_interrupt()
+    rfd, wfd = os.pipe()
+    os.set_blocking(wfd, False)
+    old_fd = signal.set_wakeup_fd(wfd, warn_on_full_buffer=False)
+    watchdog = threading.Thread(target=_watch, args=(rfd,), name="sigint-watchdog", daemon=True)
+    watchdog.start()
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        signal.set_wakeup_fd(old_fd)
+        os.close(wfd)                      # the watchdog reads end-of-file and returns
+        _state.installed = False
+
+
+def _watch(rfd: int) -> None:
+    """Stop the process if Ctrl-C is not handled in Python within HARD_STOP_GRACE_S.
+
+    Python runs its signal handlers only between bytecodes of the main thread; during a long call
+    into C++ that never calls back (e.g. a solve without a pre-step hook) the handler would wait for
+    the call to return. The wake-up file descriptor is written at once by the C-level handler, so
+    this thread notices the signal and, if the main thread has not handled it in time, runs the
+    registered clean-ups (partial folders) and exits with 130.
+    """
+    received = 0
+    try:
+        while True:
+            data = os.read(rfd, 64)
+            if not data:
+                return
+            received += data.count(signal.SIGINT)
+            if received == 0:
+                continue
+            deadline = time.monotonic() + HARD_STOP_GRACE_S
+            while time.monotonic() < deadline and _state.handled < received:
+                time.sleep(0.02)
+            if _state.handled < received and _state.installed:
+                for callback in list(_state.hard_stop):
+                    try:
+                        callback()
+                    except Exception:
+                        pass
+                sys.stderr.write("\ninterrupted by Ctrl-C inside a solver call: stopped; earlier outputs "
+                                 "untouched, nothing of this job was completed\n")
+                sys.stderr.flush()
+                os._exit(EXIT_INTERRUPTED)
+    finally:
+        os.close(rfd)
+
+
+@contextlib.contextmanager
+def critical():
+    """Defer Ctrl-C to the end of the block (used around renames that must not be cut in half)."""
+    _state.critical_depth += 1
+    try:
+        yield
+    finally:
+        _state.critical_depth -= 1
+        if _state.critical_depth == 0 and _state.deferred:
+            _state.deferred = False
+            raise Interrupted()

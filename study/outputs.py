@@ -1,0 +1,301 @@
+"""Results folders that cannot lie: written aside, renamed into place only when complete.
+
+Every command that writes results writes one (or a few, e.g. ``reports/paper/`` and
+``reports/figures/``) folder(s) through :class:`AtomicOutputs`:
+
+1. each target ``T`` gets a fresh temporary sibling ``.T.tmp-<time>-<pid>/`` and the command writes
+   every file there (time series, metrics, figures, ...);
+2. :meth:`AtomicOutputs.commit` writes ``summary.json`` (``completed: true``) last, then swaps each
+   temporary folder with its target (``renameat2(RENAME_EXCHANGE)`` on Linux: one atomic step; else
+   two renames) and removes the previous contents. Ctrl-C is deferred while the folders are swapped;
+3. if anything fails or is interrupted before that, the targets are never touched: the temporary
+   folders are moved to ``<primary>.partial-<time>/`` (the other targets as its sub-folders) with a
+   ``summary.json`` that says ``completed: false`` and gives the failure.
+
+So a folder under ``reports/`` named as a target is always a complete set from one job, and a
+folder named ``*.partial-*`` is always marked incomplete.
+
+``summary.json`` (CONTRACTS.md): ``{"completed", "failure", "command", "provenance": {...}, ...}``.
+"""
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from study import exits
+
+SUMMARY_FILE = "summary.json"
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def command_line(argv=None) -> str:
+    """The exact command as typed, e.g. ``python -m study run --scenario hold``."""
+    args = sys.argv[1:] if argv is None else list(argv)
+    import shlex
+    return "python -m study " + " ".join(shlex.quote(a) for a in args)
+
+
+def timestamp() -> str:
+    """UTC time stamp for folder names: 20261215T061502Z."""
+    return time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically swap two existing paths (Linux renameat2); False if unsupported."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    rc = fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (22, 38, 95):          # EINVAL, ENOSYS, EOPNOTSUPP: file system cannot exchange
+        return False
+    raise OSError(err, os.strerror(err), str(a))
+
+
+def write_json(path: Path, data) -> None:
+    """Write JSON and flush it to disk."""
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(data, indent=2, default=_json_default) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def _json_default(obj):
+    import numpy as np
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _fsync_tree(root: Path) -> None:
+    for dirpath, _dirs, files in os.walk(root):
+        for name in files:
+            try:
+                fd = os.open(os.path.join(dirpath, name), os.O_RDONLY)
+            except OSError:
+                continue
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+
+
+class AtomicOutputs:
+    """Write one job's folders aside and put them in place only when every file is written.
+
+    Parameters
+    ----------
+    targets : Path or mapping name -> Path
+        Final folder(s). The first is the primary one: it receives ``summary.json`` and names the
+        partial folder. Others (e.g. ``{"data": reports/paper, "figures": reports/figures}``) are
+        committed together with it.
+    command : str, optional
+        The command line recorded in ``summary.json`` (default: this process's).
+
+    Use as a context manager::
+
+        with AtomicOutputs(REPORTS_DIR / "runs" / "hold") as out:
+            frame.to_csv(out.path / "timeseries.csv")
+            out.commit({"provenance": {...}})
+
+    Leaving the block without :meth:`commit` (an exception, Ctrl-C, or an explicit
+    :meth:`abandon`) keeps the targets untouched and moves what was written to
+    ``<primary>.partial-<time>/`` with ``completed: false``.
+    """
+
+    def __init__(self, targets, command: str | None = None):
+        if isinstance(targets, (str, os.PathLike)):
+            targets = {"data": Path(targets)}
+        self.targets = {k: Path(v) for k, v in targets.items()}
+        self.primary = next(iter(self.targets))
+        self.command = command_line() if command is None else command
+        self.stamp = timestamp()
+        self.temp: dict[str, Path] = {}
+        self.done = False
+        self.partial: Path | None = None
+        self.replaced: list[Path] = []
+        self.discarded = False
+        self._unregister = lambda: None
+
+    # ------------------------------------------------------------------ life cycle
+    def __enter__(self) -> "AtomicOutputs":
+        try:
+            for key, target in self.targets.items():
+                target.parent.mkdir(parents=True, exist_ok=True)
+                tmp = target.parent / f".{target.name}.tmp-{self.stamp}-{os.getpid()}"
+                tmp.mkdir()
+                self.temp[key] = tmp
+        except BaseException:
+            self.discard()
+            raise
+        self._unregister = exits.on_hard_stop(self._hard_stop)
+        return self
+
+    def _hard_stop(self) -> None:
+        """Called from the SIGINT watchdog just before the process ends: keep the part as partial."""
+        if not (self.done or self.partial is not None or self.discarded):
+            self.abandon("interrupted by Ctrl-C (stopped inside a solver call)")
+
+    def __exit__(self, exc_type, exc, tb):
+        self._unregister()
+        if self.done or self.partial is not None or self.discarded:
+            return False
+        if exc is None:
+            failure = "the job ended without committing its outputs"
+        elif isinstance(exc, KeyboardInterrupt):
+            failure = getattr(exc, "message", None) or "interrupted by Ctrl-C"
+        else:
+            failure = f"{type(exc).__name__}: {exc}"
+        try:
+            with exits.critical():
+                self.abandon(failure)
+        except exits.Interrupted:
+            pass
+        except OSError as err:        # cannot even keep the partial results: remove the temporary folders
+            print(f"warning: could not keep partial results ({err})", file=sys.stderr)
+            self.discard()
+        if isinstance(exc, (exits.Interrupted, exits.RunFailed)) and getattr(exc, "folder", None) is None:
+            exc.folder = self.partial
+        return False
+
+    @property
+    def path(self) -> Path:
+        """Temporary folder of the primary target: write the job's files here."""
+        return self.temp[self.primary]
+
+    def dir(self, key: str) -> Path:
+        """Temporary folder of target ``key``."""
+        return self.temp[key]
+
+    def final(self, key: str | None = None) -> Path:
+        """Final location of target ``key`` (primary by default)."""
+        return self.targets[self.primary if key is None else key]
+
+    # ------------------------------------------------------------------ outcomes
+    def _summary(self, extra: dict, completed: bool, failure: str | None) -> dict:
+        summary = {"completed": completed, "failure": failure, "command": self.command}
+        summary.update({k: v for k, v in extra.items() if k not in ("completed", "failure", "command")})
+        summary.setdefault("provenance", {})
+        if len(self.targets) > 1:
+            summary.setdefault("folders", {k: str(v) for k, v in self.targets.items()})
+        return summary
+
+    def commit(self, summary: dict | None = None) -> list[Path]:
+        """Write ``summary.json`` (completed) and put every folder in place; returns the replaced targets."""
+        if self.done:
+            raise RuntimeError("AtomicOutputs.commit called twice")
+        write_json(self.path / SUMMARY_FILE, self._summary(summary or {}, True, None))
+        for tmp in self.temp.values():
+            _fsync_tree(tmp)
+        with exits.critical():
+            old = []
+            for key, target in self.targets.items():
+                tmp = self.temp[key]
+                if target.exists() or target.is_symlink():
+                    if _exchange(tmp, target):
+                        old.append(tmp)                  # tmp now holds the previous contents
+                    else:
+                        aside = target.parent / f".{target.name}.old-{self.stamp}-{os.getpid()}"
+                        os.rename(target, aside)
+                        os.rename(tmp, target)
+                        old.append(aside)
+                    self.replaced.append(target)
+                else:
+                    os.rename(tmp, target)
+            self.done = True
+        for path in old:
+            shutil.rmtree(path, ignore_errors=True)
+        return self.replaced
+
+    def abandon(self, failure: str, summary: dict | None = None) -> Path:
+        """Keep what was written as ``<primary>.partial-<time>/`` marked incomplete; targets untouched."""
+        if self.done:
+            raise RuntimeError("AtomicOutputs.abandon after commit")
+        if self.partial is not None:
+            return self.partial
+        write_json(self.path / SUMMARY_FILE, self._summary(summary or {}, False, failure))
+        target = self.final()
+        partial = target.parent / f"{target.name}.partial-{self.stamp}"
+        n = 1
+        while partial.exists():
+            n += 1
+            partial = target.parent / f"{target.name}.partial-{self.stamp}-{n}"
+        os.rename(self.path, partial)
+        for key, tmp in self.temp.items():
+            if key != self.primary and tmp.exists():
+                os.rename(tmp, partial / key)
+        self.partial = partial
+        return partial
+
+    def discard(self) -> None:
+        """Remove the temporary folders (nothing kept)."""
+        for tmp in self.temp.values():
+            shutil.rmtree(tmp, ignore_errors=True)
+        self.discarded = True
+
+
+# --------------------------------------------------------------------------- provenance
+def git_commit() -> str:
+    """HEAD commit of the project's repository, with '+dirty' if the tree has changes ('unknown' outside git)."""
+    import subprocess
+    from study.paths import PROJ_ROOT
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PROJ_ROOT, capture_output=True, text=True,
+                              check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=PROJ_ROOT,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+        return head + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def package_version() -> str:
+    from importlib import metadata
+    try:
+        return metadata.version("iauv-coop")
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def provenance(parameters=None, scenario=None, result=None, **extra) -> dict:
+    """What identifies a job's outputs: versions, commit, parameter hash, scenario, seed, times."""
+    import exudyn as exu
+    from study.paths import PROJ_ROOT
+    pv = {"package_version": package_version(), "git_commit": git_commit(), "exudyn_version": exu.__version__}
+    if parameters is not None:
+        pv["parameters_sha256"] = parameters.digest()
+        pv["parameters_folder"] = str(parameters.folder)
+        overrides = getattr(parameters, "overrides", None)
+        if overrides:
+            pv["parameter_overrides"] = {f"{f}:{s}": v for (f, s), v in overrides.items()}
+    if scenario is not None:
+        path = Path(scenario.path)
+        pv.update({"scenario": scenario.name,
+                   "scenario_file": str(path.relative_to(PROJ_ROOT)) if path.is_relative_to(PROJ_ROOT) else str(path),
+                   "seed": scenario.seed, "estimation": scenario.estimation, "noise": scenario.noise,
+                   "scenario_duration_s": scenario.duration})
+        overrides = getattr(scenario, "overrides", None)
+        if overrides:
+            pv["scenario_overrides"] = dict(overrides)
+    if result is not None:
+        pv.update({"simulated_time_s": result.simulated_time, "wall_time_s": result.wall_time,
+                   "failure": result.failure})
+    pv.update(extra)
+    return pv
