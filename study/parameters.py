@@ -966,10 +966,17 @@ class Parameters:
 class _Collector:
     """Accumulates problems so that a whole load reports all of them."""
 
-    def __init__(self):
+    def __init__(self, overridden=()):
         self.errors: list[ParameterError] = []
+        #: (file name, symbol) pairs whose value came from an override, not from the file
+        self.overridden = set(overridden)
 
     def add(self, file, row, message, symbol=None):
+        sym = symbol if symbol is not None else (row if isinstance(row, str) else None)
+        if sym is not None and (Path(str(file)).name, sym) in self.overridden:
+            row = sym                       # the value was not the file's row: name the symbol
+            if not message.startswith("override"):
+                message = "override: " + message
         self.errors.append(ParameterError(file, row, message, symbol=symbol))
 
     def raise_if_any(self):
@@ -1121,8 +1128,9 @@ def _read_table(path: Path, raw: bytes, schema: _TableSchema, errs: _Collector,
             continue
         bound = _bound(schema.file, sym)
         if bound is not None and not bound[0] <= value <= bound[1]:
-            errs.add(path, where[0], f"{where[1]}value {cells['value']} {spec.unit} out of the plausible range "
-                     f"[{bound[0]:g}, {bound[1]:g}] {spec.unit}: {bound[2]}", sym)
+            unit = "" if spec.unit == "1" else f" {spec.unit}"
+            errs.add(path, where[0], f"{where[1]}value {cells['value']}{unit} out of the plausible range "
+                     f"[{bound[0]:g}, {bound[1]:g}]{unit}: {bound[2]}", sym)
             continue
         if not bad:
             values[sym] = value * math.pi if spec.unit == "pi rad" else value
@@ -1471,7 +1479,7 @@ def load_parameters(folder: str | os.PathLike = "params",
     if not root.is_dir():
         raise ParameterError(root, None, "no such folder: expected a folder holding the parameter tables "
                              f"(like the project's {PARAMS_DIR})")
-    errs = _Collector()
+    errs = _Collector([k for k in dict(overrides or {}) if isinstance(k, tuple)])
     by_file: dict[str, dict[str, Any]] = {}
     known_files = {sch.file for sch in SCHEMA.values()} | {
         importlib.import_module(m).TABLE_FILE for _n, m, _c in _EXTRA_TABLES}
@@ -1549,7 +1557,7 @@ def load_parameters(folder: str | os.PathLike = "params",
         digest_input["<overrides>"] = repr(sorted((f"{f}:{s}", repr(v)) for (f, s), v in applied.items())).encode()
     params = Parameters(**tables, **extra, hydro_overrides=hydro, folder=root,
                         files=tuple(sorted(raw)), _digest=_digest(digest_input), overrides=applied)
-    _check_derived(params, rows, paths)
+    _check_derived(params, rows, paths, errs.overridden)
     return params
 
 
@@ -1567,11 +1575,11 @@ def _check_step(values, rows, extra_values, extra_rows, paths, errs: _Collector)
                  "that every control instant falls on a solver step", "step")
 
 
-def _check_derived(p: Parameters, rows, paths) -> None:
+def _check_derived(p: Parameters, rows, paths, overridden=()) -> None:
     """Quantities the model derives from the tables, checked now rather than when the model is built."""
     from mbs_models.system import displaced_volumes
     from mbs_models.thrusters import max_pure_wrench
-    errs = _Collector()
+    errs = _Collector(overridden)
     rho, g = p.environment.rho_w, p.environment.g
     m_total = p.vehicle.mass + N_JOINTS * p.arm.m_l
     try:

@@ -90,6 +90,9 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
                                "files": files, "n_figures": n_fig,
                                "figures_folder": str(fig_dir) if figures else None})
     summary(m, [out_dir / f for f in files] + ([fig_dir] if figures else []))
+    if duration is not None:
+        print(f"  NOTE: shortened run ({T:g} s of the scenario's {sc.duration:g} s): not the full scenario's "
+              f"results; written to {out_dir} only")
     for path in replaced:
         print(f"  replaced the previous results in {path}")
     return m

@@ -185,18 +185,40 @@ class _Checker:
         self.overridden = set(overridden)
 
     def fail(self, where: str, message: str):
-        tag = " (override)" if where in self.overridden else ""
+        direct = any(o == where or o.startswith(where + ".") or o.startswith(where + "[") for o in self.overridden)
+        tag = " (override)" if direct else ""
+        if self.overridden and not direct:
+            message += f" [overrides applied: {sorted(self.overridden)}]"
         raise ScenarioError(f"{self.path}: '{where}'{tag}: {message}")
 
-    def table(self, doc: dict, schema: Mapping[str, _Key], prefix: str) -> dict:
+    def unknown_keys(self, doc, schema: Mapping[str, _Key], prefix: str = "") -> None:
+        """Reject the first unknown key at any depth (before anything else: a misplaced key often
+        shows up first as a missing one)."""
+        if not isinstance(doc, dict):
+            return
+        self._reject_unknown(doc, schema, prefix)
+        for key, spec in schema.items():
+            v = doc.get(key)
+            if spec.kind == "table" and isinstance(v, dict):
+                self.unknown_keys(v, spec.children, prefix + key + ".")
+            elif spec.kind == "tables" and isinstance(v, list):
+                for k, x in enumerate(v):
+                    self.unknown_keys(x, spec.children, f"{prefix}{key}[{k}].")
+
+    def _reject_unknown(self, doc: dict, schema: Mapping[str, _Key], prefix: str) -> None:
         unknown = sorted(set(doc) - set(schema))
         if unknown:
             where = prefix + unknown[0]
             hint = ""
             if prefix and unknown[0] in SCHEMA:
-                hint = (f" ('{unknown[0]}' is a top-level key: written after the [{prefix.rstrip('.').split('[')[0]}] "
+                table = prefix.rstrip(".").split("[")[0]
+                header = f"[[{table}]]" if "[" in prefix else f"[{table}]"
+                hint = (f" ('{unknown[0]}' is a top-level key: written after the {header} "
                         "header it belongs to that table; move it above the first table)")
             self.fail(where, f"unknown key{hint}; expected one of {sorted(schema)}")
+
+    def table(self, doc: dict, schema: Mapping[str, _Key], prefix: str) -> dict:
+        self._reject_unknown(doc, schema, prefix)
         out = {}
         for key, spec in schema.items():
             where = prefix + key
@@ -212,8 +234,9 @@ class _Checker:
     @staticmethod
     def expected(spec: _Key) -> str:
         if spec.kind in ("number", "int"):
-            lo = "" if spec.lo is None else f"{spec.lo:g} {'<' if spec.lo_open else '<='} "
-            hi = "" if spec.hi is None else f" <= {spec.hi:g}"
+            fmt = (lambda x: str(int(x))) if spec.kind == "int" else (lambda x: f"{x:g}")
+            lo = "" if spec.lo is None else f"{fmt(spec.lo)} {'<' if spec.lo_open else '<='} "
+            hi = "" if spec.hi is None else f" <= {fmt(spec.hi)}"
             kind = "an integer" if spec.kind == "int" else "a finite number"
             unit = f" ({spec.text})" if spec.text and spec.kind == "number" else ""
             return f"{kind}, {lo}value{hi}{unit}"
@@ -388,6 +411,7 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         doc = copy.deepcopy(doc)
         applied = _apply_overrides(doc, overrides, path)
     chk = _Checker(path, applied)
+    chk.unknown_keys(doc, SCHEMA)
     v = chk.table(doc, SCHEMA, "")
     if not NAME_PATTERN.fullmatch(v["name"]):
         chk.fail("name", f"{v['name']!r} is not a plain identifier ([a-z][a-z0-9_]*)")
