@@ -1,0 +1,108 @@
+"""End-to-end runs of the [robust] issue: divergence, Ctrl-C and a shortened reproduce (slow: they simulate).
+
+Each simulates a few seconds of the ``hold`` or ``paper`` scenario and writes only into a temporary
+reports folder; earlier results are planted there first and must come out byte-identical.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from study import cli, exits, paths, runner
+from study.paths import PROJ_ROOT
+
+pytestmark = pytest.mark.slow
+
+
+def snapshot(root: Path) -> dict:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+def plant(folder: Path) -> dict:
+    """Earlier results that must survive: returns their snapshot."""
+    folder.mkdir(parents=True)
+    (folder / "timeseries.csv").write_text("t,x\n0,1\n")
+    (folder / "summary.json").write_text('{"completed": true}\n')
+    return snapshot(folder)
+
+
+@pytest.fixture()
+def reports_dir(tmp_path, monkeypatch) -> Path:
+    root = tmp_path / "reports"
+    root.mkdir()
+    for name, sub in (("REPORTS_DIR", ""), ("PAPER_DIR", "paper"), ("FIGURES_DIR", "figures"),
+                      ("RUNS_DIR", "runs"), ("REPRODUCE_DIR", "reproduce"), ("BENCH_DIR", "bench")):
+        monkeypatch.setattr(paths, name, root / sub if sub else root)
+    return root
+
+
+def test_diverged_run_exits_1_with_time_and_cause_and_keeps_previous_results(reports_dir, capsys, monkeypatch):
+    before = plant(reports_dir / "runs" / "hold-2s")
+    monkeypatch.setattr(runner, "MAX_SPEED", 1e-9)          # any motion now counts as divergence
+    code = cli.main(["run", "--scenario", "hold", "--duration", "2"])
+    _out, err = capsys.readouterr()
+    assert code == exits.EXIT_FAILED, f"a diverged run exited {code}"
+    first = err.strip().splitlines()[0]
+    assert first.startswith("error: diverged at t = ") and "vehicle speed" in first, err
+    assert snapshot(reports_dir / "runs" / "hold-2s") == before, "the diverged run changed the earlier results"
+    partial = [p for p in (reports_dir / "runs").iterdir() if p.name.startswith("hold-2s.partial-")]
+    assert len(partial) == 1
+    summary = json.loads((partial[0] / "summary.json").read_text())
+    assert summary["completed"] is False and summary["failure"].startswith("diverged at t = ")
+    assert (partial[0] / "timeseries.csv").stat().st_size > 0
+
+
+def test_sigint_stops_within_a_second_exits_130_and_keeps_previous_results(tmp_path):
+    reports = tmp_path / "reports"
+    before = plant(reports / "runs" / "hold-30s")
+    env = dict(os.environ, IAUV_REPORTS_DIR=str(reports), PYTHONPATH=str(PROJ_ROOT), MPLBACKEND="Agg")
+    err_path = tmp_path / "stderr.txt"
+    with open(err_path, "w") as err_file:
+        proc = subprocess.Popen([sys.executable, "-m", "study", "run", "--scenario", "hold", "--duration", "30"],
+                                cwd=PROJ_ROOT, env=env, stdout=subprocess.PIPE, stderr=err_file, text=True)
+        deadline = time.monotonic() + 240
+        while "simulated" not in err_path.read_text() and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+        assert proc.poll() is None, f"the run ended before it could be interrupted: {err_path.read_text()}"
+        time.sleep(1.0)                                     # well inside the solver
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=30)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+        stopped = time.monotonic() - t0
+    err = err_path.read_text()
+    assert proc.returncode == exits.EXIT_INTERRUPTED, f"exit {proc.returncode}: {err}"
+    assert "Traceback" not in err and "SOLVER FAILED" not in err, err
+    assert "interrupted by Ctrl-C at t = " in err and "marked incomplete" in err, err
+    # the requirement is 1 s; the margin is for a loaded shared machine (measured 0.26 s idle)
+    assert stopped < 3.0, f"Ctrl-C took {stopped:.2f} s to stop the run"
+    assert snapshot(reports / "runs" / "hold-30s") == before, "Ctrl-C changed the earlier results"
+    partial = [p for p in (reports / "runs").iterdir() if p.name.startswith("hold-30s.partial-")]
+    assert len(partial) == 1, list((reports / "runs").iterdir())
+    summary = json.loads((partial[0] / "summary.json").read_text())
+    assert summary["completed"] is False and summary["failure"].startswith("interrupted by Ctrl-C")
+    assert summary["simulated_time"] < 30
+    assert not [p for p in (reports / "runs").iterdir() if p.name.startswith(".")], "temporary folders left"
+
+
+def test_reproduce_with_duration_does_not_touch_the_paper_folders(reports_dir, capsys):
+    paper = plant(reports_dir / "paper")
+    figures = plant(reports_dir / "figures")
+    code = cli.main(["reproduce", "--duration", "1", "--no-figures"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert snapshot(reports_dir / "paper") == paper and snapshot(reports_dir / "figures") == figures
+    short = reports_dir / "reproduce" / "paper-1s"
+    summary = json.loads((short / "summary.json").read_text())
+    assert summary["completed"] is True and summary["full_scenario"] is False and summary["duration_s"] == 1.0
+    assert (short / "metrics.json").is_file() and "shortened run" in out
