@@ -6,7 +6,13 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench run reproduce clean
+.PHONY: help install test test-fast bench run reproduce params scenarios clean
+
+# Optional arguments passed through to the CLI: SCENARIO=NAME|FILE, DURATION=SECONDS, PARAMS=FOLDER (relative to this folder).
+# Exit status: a failing command makes make stop with its own status 2 ("Error N" names the command's
+# code: 1 run failed, 2 bad input); Ctrl-C stops make with 130. `python -m study ...` returns the
+# codes themselves (see README, "Exit status").
+ARGS = $(if $(SCENARIO),--scenario $(SCENARIO)) $(if $(PARAMS),--params $(PARAMS))
 
 help: ## list the targets
 	@grep -E '^[a-zA-Z_-]+:.*?## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*?## "}; {printf "  make %-10s %s\n", $$1, $$2}'
@@ -26,13 +32,19 @@ test-fast: $(STAMP) ## run the tests without the multibody simulations marked sl
 	MPLBACKEND=Agg $(PY) -m pytest -q -m "not slow"
 
 bench: $(STAMP) ## benchmark: real-time factors with and without hydrodynamics -> reports/bench/core.json
-	$(PY) -m study bench
+	$(PY) -m study bench $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))
 
-run: $(STAMP) ## run one scenario: make run SCENARIO=hold -> reports/runs/SCENARIO/
-	$(PY) -m study run --scenario $(or $(SCENARIO),hold)
+run: $(STAMP) ## run one scenario: make run SCENARIO=hold [DURATION=5] -> reports/runs/SCENARIO[-5s]/
+	$(PY) -m study run --scenario $(or $(SCENARIO),hold) $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))
 
 reproduce: $(STAMP) ## the main job: the paper scenario end to end -> reports/paper/, reports/figures/
-	MPLBACKEND=Agg $(PY) -m study reproduce --scenario $(or $(SCENARIO),paper)
+	MPLBACKEND=Agg $(PY) -m study reproduce --scenario $(or $(SCENARIO),paper) $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))
+
+params: $(STAMP) ## validate the parameter tables [PARAMS=FOLDER] [SCENARIO=NAME] and print derived quantities
+	$(PY) -m study params $(ARGS)
+
+scenarios: $(STAMP) ## list the scenarios with their one-line descriptions
+	$(PY) -m study scenarios
 
 clean: ## remove generated outputs under reports/ (keeps reports/README.md)
 	find reports -mindepth 1 ! -name README.md -exec rm -rf {} +
