@@ -240,3 +240,10 @@ def _dispatch(args) -> int:
     except OSError as exc:                            # outputs could not be written (disk full, read-only, ...)
         print(f"error: cannot write the outputs: {exc}; earlier results untouched", file=sys.stderr)
         return exits.EXIT_FAILED
+    except Exception as exc:
+        # Exudyn hands back what a pre-step function raised wrapped in its own exception: a Ctrl-C
+        # that arrived in any solver's hook is still a Ctrl-C
+        if exits.caused_by_interrupt(exc):
+            print("\ninterrupted by Ctrl-C: stopped; earlier results untouched", file=sys.stderr)
+            return exits.EXIT_INTERRUPTED
+        raise

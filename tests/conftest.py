@@ -1,5 +1,12 @@
-"""Shared fixtures: the shipped parameters, a seeded generator, a headless matplotlib."""
+"""Shared fixtures: the shipped parameters, a seeded generator, a headless matplotlib, a scratch reports folder."""
 from __future__ import annotations
+
+import os
+import tempfile
+
+# Tests never write into the project's reports/: every output folder of study.paths goes to a
+# scratch folder for the session (read by study.paths at import, so set before importing study).
+os.environ.setdefault("IAUV_REPORTS_DIR", tempfile.mkdtemp(prefix="iauv-test-reports-"))
 
 import matplotlib
 
