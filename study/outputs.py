@@ -133,6 +133,10 @@ class AtomicOutputs:
         self.replaced: list[Path] = []
         self.discarded = False
         self._unregister = lambda: None
+        #: what the job is doing (named in the failure of a partial folder), e.g. "drawing the figures"
+        self.stage: str | None = None
+        #: summary fields known so far (e.g. provenance), written into a partial folder's summary.json
+        self.info: dict = {}
 
     # ------------------------------------------------------------------ life cycle
     def __enter__(self) -> "AtomicOutputs":
@@ -163,6 +167,8 @@ class AtomicOutputs:
             failure = getattr(exc, "message", None) or "interrupted by Ctrl-C"
         else:
             failure = f"{type(exc).__name__}: {exc}"
+        if self.stage:
+            failure += f" while {self.stage}"
         try:
             with exits.critical():
                 self.abandon(failure)
@@ -173,6 +179,8 @@ class AtomicOutputs:
             self.discard()
         if isinstance(exc, (exits.Interrupted, exits.RunFailed)) and getattr(exc, "folder", None) is None:
             exc.folder = self.partial
+        if isinstance(exc, exits.Interrupted) and self.stage and self.stage not in exc.message:
+            exc.message += f" while {self.stage}"
         return False
 
     @property
@@ -230,7 +238,7 @@ class AtomicOutputs:
             raise RuntimeError("AtomicOutputs.abandon after commit")
         if self.partial is not None:
             return self.partial
-        write_json(self.path / SUMMARY_FILE, self._summary(summary or {}, False, failure))
+        write_json(self.path / SUMMARY_FILE, self._summary({**self.info, **(summary or {})}, False, failure))
         target = self.final()
         partial = target.parent / f"{target.name}.partial-{self.stamp}"
         n = 1

@@ -71,6 +71,8 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
         if result.failure is not None:
             folder = out.abandon(result.failure, {"provenance": provenance(p, sc, result)})
             raise exits.RunFailed(result.failure, folder)
+        out.info["provenance"] = provenance(p, sc, result)
+        out.stage = "computing the metrics"
         m = metrics_mod.compute(result.timeseries, sc, p, result.network_log)
         m["provenance"] = provenance(p, sc, result)
         (out.path / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
@@ -78,6 +80,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
         n_fig = 0
         if figures:
             from study import figures as fig_mod
+            out.stage = "drawing the figures"
             t0 = time.perf_counter()
             tmp_fig.mkdir(parents=True, exist_ok=True)
             drawn = fig_mod.draw_all(result.timeseries, sc, p, tmp_fig)
@@ -85,6 +88,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
             if animation:
                 fig_mod.animate_top_view(result.timeseries, sc, p, tmp_fig / "animation_top_view.gif")
             print(f"  {n_fig} figures drawn ({time.perf_counter() - t0:.0f} s)")
+        out.stage = "putting the folders in place"
         replaced = out.commit({"provenance": m["provenance"], "scenario": sc.name,
                                "duration_s": T, "full_scenario": duration is None,
                                "files": files, "n_figures": n_fig,
