@@ -303,7 +303,9 @@ def provenance(parameters=None, scenario=None, result=None, **extra) -> dict:
         if overrides:
             pv["scenario_overrides"] = dict(overrides)
     if result is not None:
-        pv.update({"simulated_time_s": result.simulated_time, "wall_time_s": result.wall_time,
+        # both spellings: CONTRACTS.md names simulated_time/wall_time, metrics.json has used the _s ones
+        pv.update({"simulated_time": result.simulated_time, "wall_time": result.wall_time,
+                   "simulated_time_s": result.simulated_time, "wall_time_s": result.wall_time,
                    "failure": result.failure})
     pv.update(extra)
     return pv

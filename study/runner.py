@@ -22,7 +22,7 @@ from mbs_models.system import rotation_to_rpy
 from study import exits
 from study.parameters import load_parameters
 from study.recorder import Recorder
-from study.scenario import Scenario, load_scenario
+from study.scenario import Scenario, check_duration, load_scenario
 from study.world import World
 
 OVT = exu.OutputVariableType
@@ -144,6 +144,8 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
     raise_on_failure : bool; raise :class:`SimulationDiverged` (with the partial result) on divergence.
     """
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if duration is not None:
+        duration = check_duration(duration, "run_scenario(duration)")
     p = load_parameters() if parameters is None else parameters
     world = World(p, sc, n_vehicles=n_vehicles)
     model = world.model

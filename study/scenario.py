@@ -287,6 +287,16 @@ def _is_number(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def check_duration(duration, what: str = "duration") -> float:
+    """A run duration [s] as float: finite, > 0 and at most :data:`MAX_DURATION_S`, else ScenarioError."""
+    if isinstance(duration, np.generic):
+        duration = duration.item()
+    if not _is_number(duration) or not 0 < duration <= MAX_DURATION_S:
+        raise ScenarioError(f"{what} = {duration!r}: expected a finite number of seconds, "
+                            f"0 < duration <= {MAX_DURATION_S:g}")
+    return float(duration)
+
+
 def scenario_path(name: str) -> Path:
     """Path of the named scenario file."""
     return SCENARIOS_DIR / f"{name}.toml"
