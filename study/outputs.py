@@ -213,24 +213,45 @@ class AtomicOutputs:
         for tmp in self.temp.values():
             _fsync_tree(tmp)
         with exits.critical():
-            old = []
-            for key, target in self.targets.items():
-                tmp = self.temp[key]
-                if target.exists() or target.is_symlink():
-                    if _exchange(tmp, target):
-                        old.append(tmp)                  # tmp now holds the previous contents
+            done = []                                    # (key, how, previous contents or None)
+            try:
+                for key, target in self.targets.items():
+                    tmp = self.temp[key]
+                    if target.exists() or target.is_symlink():
+                        if _exchange(tmp, target):
+                            done.append((key, "exchange", tmp))   # tmp now holds the previous contents
+                        else:
+                            aside = target.parent / f".{target.name}.old-{self.stamp}-{os.getpid()}"
+                            os.rename(target, aside)
+                            try:
+                                os.rename(tmp, target)
+                            except OSError:
+                                os.rename(aside, target)
+                                raise
+                            done.append((key, "aside", aside))
                     else:
-                        aside = target.parent / f".{target.name}.old-{self.stamp}-{os.getpid()}"
-                        os.rename(target, aside)
                         os.rename(tmp, target)
-                        old.append(aside)
-                    self.replaced.append(target)
-                else:
-                    os.rename(tmp, target)
+                        done.append((key, "new", None))
+            except BaseException:
+                self._roll_back(done)                    # all or nothing: put the earlier folders back
+                raise
             self.done = True
-        for path in old:
-            shutil.rmtree(path, ignore_errors=True)
+        for key, how, previous in done:
+            if previous is not None:
+                self.replaced.append(self.targets[key])
+                shutil.rmtree(previous, ignore_errors=True)
         return self.replaced
+
+    def _roll_back(self, done) -> None:
+        for key, how, previous in reversed(done):
+            target, tmp = self.targets[key], self.temp[key]
+            if how == "exchange":
+                _exchange(tmp, target)
+            elif how == "aside":
+                os.rename(target, tmp)
+                os.rename(previous, target)
+            else:
+                os.rename(target, tmp)
 
     def abandon(self, failure: str, summary: dict | None = None) -> Path:
         """Keep what was written as ``<primary>.partial-<time>/`` marked incomplete; targets untouched."""

@@ -108,10 +108,12 @@ def test_parameter_row_out_of_bounds_names_file_row_and_range(folder, capsys, fi
     # derived: a heavy object that the swarm's heave thrust cannot hold
     ("object_mass_properties.csv", "mass", "1000", r"thrust margin 0.30\d"),
 ])
-def test_derived_quantities_checked_at_load(folder, file, symbol, value, expected):
+def test_derived_quantities_checked_at_load(folder, capsys, file, symbol, value, expected):
     row = set_value(folder / file, symbol, value)
     with pytest.raises(ParameterError, match=re.escape(f"{file}, row {row}") + ".*" + expected):
         load_parameters(folder)
+    code, _out, err = run_cli(capsys, "params", "--params", str(folder))
+    assert code == exits.EXIT_BAD_INPUT and f"{file}, row {row}" in err, err
 
 
 def test_parameter_overrides_validated_like_rows():
@@ -380,3 +382,27 @@ def test_interrupt_inside_solver_exception_is_recognised():
     except SystemError as exc:
         assert exits.caused_by_interrupt(exc)
     assert not exits.caused_by_interrupt(SystemError("Newton did not converge"))
+
+
+def test_commit_of_several_folders_is_all_or_nothing(tmp_path, monkeypatch):
+    data, figs = tmp_path / "paper", tmp_path / "figures"
+    for d in (data, figs):
+        d.mkdir()
+        (d / "old.txt").write_text(d.name)
+    before = {d: snapshot(d) for d in (data, figs)}
+    real = outputs._exchange
+    calls = []
+
+    def failing_exchange(a, b):
+        calls.append(b)
+        if b == figs and len(calls) == 2:          # the second swap fails (the roll-back swap succeeds)
+            raise OSError(errno.EIO, "I/O error")
+        return real(a, b)
+
+    monkeypatch.setattr(outputs, "_exchange", failing_exchange)
+    with pytest.raises(OSError):
+        with outputs.AtomicOutputs({"data": data, "figures": figs}, command="test") as out:
+            (out.path / "new.txt").write_text("new")
+            (out.dir("figures") / "fig.png").write_bytes(b"png")
+            out.commit()
+    assert {d: snapshot(d) for d in (data, figs)} == before, "a half-committed set was left in place"
