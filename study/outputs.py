@@ -97,6 +97,38 @@ def _fsync_tree(root: Path) -> None:
                 os.close(fd)
 
 
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _mark_stale(target: Path) -> None:
+    """Temporary folders of ``target`` left by a process that no longer runs (killed with SIGKILL,
+    power loss) become ``<target>.partial-<time>/`` with a summary saying so."""
+    for tmp in target.parent.glob(f".{target.name}.tmp-*-*"):
+        try:
+            pid = int(tmp.name.rsplit("-", 1)[1])
+        except ValueError:
+            continue
+        if pid == os.getpid() or _pid_alive(pid) or not tmp.is_dir():
+            continue
+        stamp = tmp.name[len(f".{target.name}.tmp-"):].rsplit("-", 1)[0]
+        partial = target.parent / f"{target.name}.partial-{stamp}"
+        try:
+            if not (tmp / SUMMARY_FILE).exists():
+                write_json(tmp / SUMMARY_FILE, {"completed": False, "command": None, "provenance": {},
+                                                "failure": f"process {pid} ended before the job completed"})
+            if not partial.exists():
+                os.rename(tmp, partial)
+        except OSError:
+            pass
+
+
 class AtomicOutputs:
     """Write one job's folders aside and put them in place only when every file is written.
 
@@ -143,6 +175,7 @@ class AtomicOutputs:
         try:
             for key, target in self.targets.items():
                 target.parent.mkdir(parents=True, exist_ok=True)
+                _mark_stale(target)
                 tmp = target.parent / f".{target.name}.tmp-{self.stamp}-{os.getpid()}"
                 tmp.mkdir()
                 self.temp[key] = tmp

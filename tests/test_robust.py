@@ -406,3 +406,18 @@ def test_commit_of_several_folders_is_all_or_nothing(tmp_path, monkeypatch):
             (out.dir("figures") / "fig.png").write_bytes(b"png")
             out.commit()
     assert {d: snapshot(d) for d in (data, figs)} == before, "a half-committed set was left in place"
+
+
+def test_temporary_folder_of_a_killed_process_becomes_a_marked_partial(tmp_path):
+    target = tmp_path / "runs" / "x"
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True).stdout.strip()
+    stale = tmp_path / "runs" / f".x.tmp-20260101T000000Z-{dead}"
+    stale.mkdir(parents=True)
+    (stale / "timeseries.csv").write_text("t\n0\n")
+    with outputs.AtomicOutputs(target, command="test") as out:
+        out.commit()
+    partial = tmp_path / "runs" / "x.partial-20260101T000000Z"
+    summary = json.loads((partial / "summary.json").read_text())
+    assert summary["completed"] is False and f"process {dead} ended" in summary["failure"]
+    assert not stale.exists()
