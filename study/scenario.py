@@ -39,6 +39,9 @@ desired path below the surface, surface vehicle not above it, no obstacle enclos
 the start or end of the path, obstacles not overlapping each other); the name must be a plain
 identifier equal to the file name. Errors name the file and the key path (``trajectory.speed``,
 ``obstacles[1].radius``) and what was expected.
+
+A new key is one entry of :data:`SCHEMA` (type, bounds, default) and one field of :class:`Scenario`;
+overrides (``load_scenario(name, {"trajectory.speed": 0.2})``) then reach it without further code.
 """
 from __future__ import annotations
 
@@ -112,8 +115,9 @@ class Scenario:
 # Validation constants: what a scenario may ask of this model. They are not physics (the physics is in
 # params/); they reject inputs that cannot simulate meaningfully, each with its reason.
 
-#: Longest simulated time [s]. The time series is preallocated at the control rate (about 300 columns
-#: per row at Delta t = 0.1 s: 6 h is 216 000 rows, about 0.5 GB); the paper's mission takes 520 s.
+#: Longest simulated time [s]. The time series is preallocated at the control rate (192 float columns
+#: with the paper's two obstacles, Delta t = 0.1 s: 6 h is 216 000 rows, about 0.33 GB); the paper's
+#: mission takes 520 s.
 MAX_DURATION_S = 21600.0
 #: Largest |x|, |y| of any position [m]: the acoustic positioning of the paper (USBL, modems) works
 #: over a few km; beyond 10 km the scenario is a typo.

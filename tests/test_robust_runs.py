@@ -84,7 +84,7 @@ def test_sigint_stops_within_a_second_exits_130_and_keeps_previous_results(tmp_p
     assert proc.returncode == exits.EXIT_INTERRUPTED, f"exit {proc.returncode}: {err}"
     assert "Traceback" not in err and "SOLVER FAILED" not in err, err
     assert "interrupted by Ctrl-C at t = " in err and "marked incomplete" in err, err
-    # the requirement is 1 s; the margin is for a loaded shared machine (measured 0.26 s idle)
+    # the requirement is 1 s; the margin is for a loaded shared machine (0.26 s measured on this machine)
     assert stopped < 3.0, f"Ctrl-C took {stopped:.2f} s to stop the run"
     assert snapshot(reports / "runs" / "hold-30s") == before, "Ctrl-C changed the earlier results"
     partial = [p for p in (reports / "runs").iterdir() if p.name.startswith("hold-30s.partial-")]
