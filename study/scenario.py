@@ -237,6 +237,8 @@ class _Checker:
 
     @staticmethod
     def expected(spec: _Key) -> str:
+        if spec.kind in ("number", "int") and spec.choices:
+            return f"one of {list(spec.choices)}"
         if spec.kind in ("number", "int"):
             fmt = (lambda x: str(int(x))) if spec.kind == "int" else (lambda x: f"{x:g}")
             lo = "" if spec.lo is None else f"{fmt(spec.lo)} {'<' if spec.lo_open else '<='} "
@@ -280,6 +282,8 @@ class _Checker:
                 self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
         elif not _is_number(v):
             self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
+        if spec.choices and v not in spec.choices:
+            self.fail(where, f"expected one of {list(spec.choices)}, got {v!r}")
         lo_bad = spec.lo is not None and (v <= spec.lo if spec.lo_open else v < spec.lo)
         hi_bad = spec.hi is not None and v > spec.hi
         if lo_bad or hi_bad:
