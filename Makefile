@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench run reproduce params scenarios clean
+.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze clean
 
 # Optional arguments passed through to the CLI: SCENARIO=NAME|FILE, DURATION=SECONDS, PARAMS=FOLDER (relative to this folder).
 # Exit status: a failing command makes make stop with its own status 2 ("Error N" names the command's
@@ -45,6 +45,12 @@ params: $(STAMP) ## validate the parameter tables [PARAMS=FOLDER] [SCENARIO=NAME
 
 scenarios: $(STAMP) ## list the scenarios with their one-line descriptions
 	$(PY) -m study scenarios
+
+sweep: $(STAMP) ## run or resume a study: make sweep STUDY=smoke [WORKERS=N] -> reports/studies/STUDY/
+	$(PY) -m study sweep $(or $(STUDY),smoke) $(if $(WORKERS),--workers $(WORKERS))
+
+analyze: $(STAMP) ## analyse a stored study: make analyze STUDY=smoke -> reports/studies/STUDY/analysis/
+	MPLBACKEND=Agg $(PY) -m study analyze $(or $(STUDY),smoke)
 
 clean: ## remove generated outputs under reports/ (keeps reports/README.md)
 	find reports -mindepth 1 ! -name README.md -exec rm -rf {} +

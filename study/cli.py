@@ -7,6 +7,8 @@ scenarios  list the scenarios with their one-line descriptions
 bench      speed benchmark of the core model (writes reports/bench/core.json)
 run        run a scenario and store its time series (reports/runs/NAME/)
 reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
+sweep      run (or resume) a study of params/studies/NAME.toml -> reports/studies/NAME/
+analyze    indices, figures and findings of a study from its stored results -> reports/studies/NAME/analysis/
 
 Common options (one definition, :func:`add_params_option`, :func:`add_scenario_option`,
 :func:`add_duration_option`, reused by every command that needs them):
@@ -199,7 +201,28 @@ def build_parser() -> argparse.ArgumentParser:
                         "goes to reports/reproduce/NAME-<d>s/, never to reports/paper/")
     sr.add_argument("--no-figures", action="store_true", help="skip the figures and the animation")
     sr.set_defaults(func=_cmd_reproduce)
+
+    sw = sub.add_parser("sweep", help="run or resume a study (params/studies/NAME.toml) -> reports/studies/NAME/",
+                        epilog=EXIT_CODES_HELP)
+    sw.add_argument("name", help="study name (params/studies/NAME.toml) or path of a study file")
+    mode = sw.add_mutually_exclusive_group()
+    mode.add_argument("--workers", type=int, default=None, help="local worker processes (default: every core)")
+    mode.add_argument("--dask", type=int, default=None, metavar="N", help="run on a new Dask LocalCluster of N workers")
+    mode.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing Dask scheduler (tcp://HOST:8786)")
+    sw.add_argument("--retry-failed", action="store_true", help="run the cases recorded as failed again")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    sw.add_argument("--analyze", action="store_true", help="analyse the results when the sweep completes")
+    sw.set_defaults(func=_cmd_sweeps)
+    sa = sub.add_parser("analyze", help="analyse a study from its stored results -> reports/studies/NAME/analysis/",
+                        epilog=EXIT_CODES_HELP)
+    sa.add_argument("name", help="study name")
+    sa.set_defaults(func=_cmd_sweeps)
     return parser
+
+
+def _cmd_sweeps(args) -> int:
+    from study.sweeps.cli import main as sweeps_main
+    return sweeps_main(args)
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,425 @@
+"""Analysis of a study from its stored results only (``summary.json`` and ``results.parquet``).
+
+Nothing here simulates or reads a study file: the design, factors and metrics are those recorded in
+``summary.json``, the values those of the table. Writes ``reports/studies/NAME/analysis/``:
+
+* ``indices.csv`` (long form: metric, factor, statistic, value): Morris ``mu_star``, ``sigma``,
+  ``mu_star_conf``, ``mu`` (SALib, on the unit-cube coordinates, so an elementary effect is the change
+  of the metric over the factor's whole range); Sobol ``S1``, ``S1_conf``, ``ST``, ``ST_conf``
+  (SALib); one-at-a-time ``effect`` (metric at the highest level minus at the lowest), ``low``,
+  ``high`` and ``range``; for sampled designs the Spearman rank correlation ``spearman``; over seeds
+  ``mean``, ``std``, ``p05``, ``p95`` and ``n`` per design point (factor = the point's label);
+* figures (PNG and PDF, listed with captions in ``figures.json``): tornado charts (one-at-a-time),
+  mu*-sigma plots (Morris), index bars with confidence intervals (Sobol), heat maps (grids), violin
+  plots (seeds), scatter plots (sampled designs);
+* ``findings.md``: the numbers as Markdown tables and generated sentences.
+
+The folder is built in a temporary sibling and renamed into place when complete.
+
+Cases that failed are left out (and counted in ``findings.md``); for Morris and Sobol a trajectory or
+Saltelli block holding a failed case is dropped as a whole, since the estimators need complete blocks.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from study.sweeps.store import Store, atomic_write_json
+
+
+class AnalysisError(ValueError):
+    """The stored results cannot be analysed (missing files, nothing done)."""
+
+
+def _mean_by_index(df: pd.DataFrame, metric: str) -> pd.Series:
+    ok = df[df.status == "done"]
+    return ok.groupby("index")[metric].mean()
+
+
+def _blocks(df, metric, size, n_points):
+    """Y over complete blocks of ``size`` consecutive design indices, and the kept index list."""
+    y = _mean_by_index(df, metric).reindex(range(n_points))
+    keep = []
+    for b in range(n_points // size):
+        idx = list(range(b * size, (b + 1) * size))
+        if np.all(np.isfinite(y.loc[idx].to_numpy())):
+            keep += idx
+    return y.loc[keep].to_numpy(dtype=float), keep
+
+
+def _problem(factors):
+    fs = [f for f in factors if f["values"] is None]
+    return {"num_vars": len(fs), "names": [f["name"] for f in fs], "bounds": [[0.0, 1.0]] * len(fs)}
+
+
+def _unit_matrix(df, problem, keep):
+    cols = [f"u_{n}" for n in problem["names"]]
+    first = df.sort_values(["index", "seed"]).groupby("index")[cols].first()
+    return first.loc[keep].to_numpy(dtype=float)
+
+
+# ----------------------------------------------------------------------------------- analyses
+def morris(df, summary, rows, figs, out, notes):
+    from SALib.analyze import morris as sa_morris
+    factors = summary["factors"]
+    problem = _problem(factors)
+    D = problem["num_vars"]
+    n_points = int(df["index"].max()) + 1
+    levels = summary["design_spec"]["levels"]
+    for metric in summary["metrics"]:
+        y, keep = _blocks(df, metric, D + 1, n_points)
+        r = len(keep) // (D + 1)
+        if r < 2:
+            notes.append(f"Morris for {metric}: fewer than 2 complete trajectories; not computed.")
+            continue
+        X = _unit_matrix(df, problem, keep)
+        res = sa_morris.analyze(problem, X, y, num_levels=levels, seed=1)
+        for k, name in enumerate(problem["names"]):
+            for stat in ("mu_star", "sigma", "mu_star_conf", "mu"):
+                rows.append((metric, name, stat, float(res[stat][k])))
+        rows.append((metric, "(all)", "trajectories", float(r)))
+        fig = Figure(figsize=(6.4, 4.8))
+        ax = fig.add_subplot()
+        ms, sg, cf = np.asarray(res["mu_star"]), np.asarray(res["sigma"]), np.asarray(res["mu_star_conf"])
+        ax.errorbar(ms, sg, xerr=cf, fmt="o", color="C0", ecolor="0.6", capsize=2)
+        for k, name in enumerate(problem["names"]):
+            ax.annotate(name, (ms[k], sg[k]), textcoords="offset points", xytext=(4, 3), fontsize=8)
+        lim = max(float(np.nanmax(ms + cf)) if ms.size else 1.0, float(np.nanmax(sg)) if sg.size else 1.0) * 1.1 or 1.0
+        ax.plot([0, lim], [0, lim], ":", color="0.5", lw=0.8, label="sigma = mu*")
+        ax.set_xlim(0, lim)
+        ax.set_ylim(0, lim)
+        ax.set_xlabel(f"mu* of {metric} (change over the full factor range)")
+        ax.set_ylabel("sigma (interaction or non-linearity)")
+        ax.set_title(f"Morris screening: {metric} ({r} trajectories)")
+        ax.legend(loc="upper left", fontsize=8)
+        _save(fig, out, f"morris_{_stem(metric)}", figs,
+              f"Morris mu* against sigma of {metric} over {r} trajectories; bars: 95 % bootstrap interval of mu*.")
+    # ranking over every metric: mu* normalised by its largest value per metric, then averaged
+    tab = pd.DataFrame([r for r in rows if r[2] == "mu_star"], columns=["metric", "factor", "statistic", "value"])
+    if not tab.empty:
+        tab["norm"] = tab.groupby("metric").value.transform(lambda v: v / v.max() if v.max() > 0 else 0.0)
+        rank = tab.groupby("factor").norm.mean().sort_values(ascending=False)
+        for name, v in rank.items():
+            rows.append(("all", name, "mean_normalised_mu_star", float(v)))
+        notes.append("Ranking by mu* normalised per metric and averaged over the metrics: "
+                     + ", ".join(f"{n} ({v:.2f})" for n, v in rank.items()) + ".")
+
+
+def sobol(df, summary, rows, figs, out, notes):
+    from SALib.analyze import sobol as sa_sobol
+    problem = _problem(summary["factors"])
+    D = problem["num_vars"]
+    n_points = int(df["index"].max()) + 1
+    for metric in summary["metrics"]:
+        y, keep = _blocks(df, metric, D + 2, n_points)
+        N = len(keep) // (D + 2)
+        if N < 2:
+            notes.append(f"Sobol for {metric}: fewer than 2 complete Saltelli blocks; not computed.")
+            continue
+        if float(np.var(y)) == 0.0:
+            notes.append(f"Sobol for {metric}: the metric does not vary over the design; indices undefined.")
+            continue
+        res = sa_sobol.analyze(problem, y, calc_second_order=False, seed=1)
+        for k, name in enumerate(problem["names"]):
+            for stat in ("S1", "S1_conf", "ST", "ST_conf"):
+                rows.append((metric, name, stat, float(res[stat][k])))
+        rows.append((metric, "(all)", "N", float(N)))
+        fig = Figure(figsize=(6.4, 4.0))
+        ax = fig.add_subplot()
+        x = np.arange(D)
+        ax.bar(x - 0.18, res["S1"], 0.36, yerr=res["S1_conf"], capsize=3, label="S1 (first order)")
+        ax.bar(x + 0.18, res["ST"], 0.36, yerr=res["ST_conf"], capsize=3, label="ST (total)")
+        ax.set_xticks(x, problem["names"], rotation=30, ha="right")
+        ax.axhline(0, color="0.3", lw=0.6)
+        ax.set_ylabel("Sobol index")
+        ax.set_title(f"Sobol indices of {metric} (N = {N}, Saltelli)")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        _save(fig, out, f"sobol_{_stem(metric)}", figs,
+              f"First-order and total Sobol indices of {metric} with 95 % confidence intervals (N = {N}).")
+
+
+def _label(row, factors, varying):
+    parts = []
+    for f in factors:
+        if f["name"] in varying:
+            v = row[f["name"]]
+            parts.append(f"{f['name']}={_fmt(v)}")
+    return ", ".join(parts) if parts else "base"
+
+
+def _fmt(v):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "base"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def oat(df, summary, rows, figs, out, notes):
+    factors = summary["factors"]
+    names = [f["name"] for f in factors]
+    ok = df[df.status == "done"]
+    base = ok[ok[names].isna().all(axis=1)]
+    for metric in summary["metrics"]:
+        base_v = float(base[metric].mean()) if len(base) else float("nan")
+        rows.append((metric, "base", "value", base_v))
+        bars = []
+        for f in factors:
+            sub = ok[ok[f["name"]].notna()]
+            if sub.empty:
+                continue
+            g = sub.groupby(f["name"], sort=False)[metric].mean()
+            try:
+                order = sorted(g.index, key=float)
+            except (TypeError, ValueError):
+                order = list(g.index)
+            g = g.loc[order]
+            lo, hi = float(g.iloc[0]), float(g.iloc[-1])
+            rows += [(metric, f["name"], "low", lo), (metric, f["name"], "high", hi),
+                     (metric, f["name"], "effect", hi - lo), (metric, f["name"], "range", float(g.max() - g.min()))]
+            for lvl, v in g.items():
+                rows.append((metric, f"{f['name']}={_fmt(lvl)}", "value", float(v)))
+            bars.append((f["name"], float(g.min()), float(g.max()), _fmt(order[0]), _fmt(order[-1]), f.get("unit", "")))
+        if not bars:
+            continue
+        bars.sort(key=lambda b: b[2] - b[1])
+        fig = Figure(figsize=(6.4, 0.6 * len(bars) + 1.6))
+        ax = fig.add_subplot()
+        for k, (name, lo, hi, l0, l1, unit) in enumerate(bars):
+            ax.barh(k, hi - lo, left=lo, color="C0", alpha=0.8)
+            ax.text(hi, k, f"  {l0} .. {l1} {unit}".rstrip(), va="center", fontsize=7)
+        ax.set_yticks(range(len(bars)), [b[0] for b in bars])
+        if math.isfinite(base_v):
+            ax.axvline(base_v, color="C3", lw=1, label=f"base case ({base_v:.3g})")
+            ax.legend(fontsize=8, loc="lower right")
+        ax.set_xlabel(metric)
+        ax.set_title(f"One at a time: range of {metric}")
+        fig.tight_layout()
+        _save(fig, out, f"tornado_{_stem(metric)}", figs,
+              f"Range of {metric} when each factor alone moves over its levels (others at their base values); "
+              "red: the base case.")
+
+
+def grid(df, summary, rows, figs, out, notes):
+    factors = summary["factors"]
+    ok = df[df.status == "done"]
+    multi = [f for f in factors if ok[f["name"]].nunique() > 1]
+    numeric = [f for f in multi if pd.api.types.is_numeric_dtype(ok[f["name"]])]
+    other = [f for f in multi if f not in numeric]
+    for metric in summary["metrics"]:
+        if len(numeric) >= 2:
+            fx, fy = numeric[0], numeric[1]
+            panels = [(None, ok)] if not other else [(v, ok[ok[other[0]["name"]] == v]) for v in ok[other[0]["name"]].unique()]
+            fig = Figure(figsize=(5.2 * len(panels), 4.4))
+            vmin, vmax = float(ok[metric].min()), float(ok[metric].max())
+            for k, (val, sub) in enumerate(panels):
+                ax = fig.add_subplot(1, len(panels), k + 1)
+                piv = sub.groupby([fy["name"], fx["name"]])[metric].mean().unstack()
+                im = ax.imshow(piv.to_numpy(), origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
+                ax.set_xticks(range(piv.shape[1]), [_fmt(v) for v in piv.columns], rotation=45, fontsize=7)
+                ax.set_yticks(range(piv.shape[0]), [_fmt(v) for v in piv.index], fontsize=7)
+                for i in range(piv.shape[0]):
+                    for j in range(piv.shape[1]):
+                        v = piv.iat[i, j]
+                        if np.isfinite(v):
+                            ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=6, color="w")
+                for f, axis in ((fx, "x"), (fy, "y")):
+                    pv = f.get("paper")
+                    vals = list(piv.columns if axis == "x" else piv.index)
+                    if isinstance(pv, (int, float)) and not isinstance(pv, bool) and vals:
+                        pos = float(np.interp(pv, [float(v) for v in vals], range(len(vals))))
+                        (ax.axvline if axis == "x" else ax.axhline)(pos, color="r", ls="--", lw=1)
+                ax.set_xlabel(f"{fx['name']} [{fx.get('unit', '')}]")
+                ax.set_ylabel(f"{fy['name']} [{fy.get('unit', '')}]")
+                ax.set_title((f"{other[0]['name']} = {val}" if val is not None else metric), fontsize=9)
+                for (a, b), v in sub.groupby([fy["name"], fx["name"]])[metric].mean().items():
+                    rows.append((metric, f"{fy['name']}={_fmt(a)}, {fx['name']}={_fmt(b)}"
+                                 + (f", {other[0]['name']}={val}" if val is not None else ""), "mean", float(v)))
+            fig.colorbar(im, ax=fig.axes, label=metric, shrink=0.85)
+            fig.suptitle(f"{metric} over {fx['name']} and {fy['name']} (red dashed: paper value)", fontsize=10)
+            _save(fig, out, f"heatmap_{_stem(metric)}", figs,
+                  f"{metric} (mean over seeds) over the grid of {fx['name']} and {fy['name']}"
+                  + (f", one panel per {other[0]['name']}" if other else "") + "; dashed red lines: the paper's values.")
+        elif multi:
+            f = multi[0]
+            g = ok.groupby(f["name"])[metric].mean()
+            for lvl, v in g.items():
+                rows.append((metric, f"{f['name']}={_fmt(lvl)}", "mean", float(v)))
+            lo, hi = float(g.iloc[0]), float(g.iloc[-1])
+            rows.append((metric, f["name"], "effect", hi - lo))
+
+
+def sampled(df, summary, rows, figs, out, notes):
+    from scipy.stats import spearmanr
+    factors = [f for f in summary["factors"] if f["values"] is None]
+    ok = df[df.status == "done"]
+    for metric in summary["metrics"]:
+        fig = Figure(figsize=(3.0 * len(factors), 3.0))
+        for k, f in enumerate(factors):
+            ax = fig.add_subplot(1, len(factors), k + 1)
+            x, y = ok[f["name"]].astype(float), ok[metric].astype(float)
+            ax.plot(x, y, ".", ms=4)
+            rho = float(spearmanr(x, y).statistic) if len(ok) > 2 and y.nunique() > 1 else float("nan")
+            rows.append((metric, f["name"], "spearman", rho))
+            ax.set_xlabel(f"{f['name']} [{f.get('unit', '')}]", fontsize=8)
+            ax.set_title(f"rho = {rho:.2f}", fontsize=8)
+            if k == 0:
+                ax.set_ylabel(metric, fontsize=8)
+        fig.tight_layout()
+        _save(fig, out, f"scatter_{_stem(metric)}", figs,
+              f"{metric} against each factor over the sampled design, with Spearman's rank correlation.")
+
+
+def seeds(df, summary, rows, figs, out, notes):
+    factors = summary["factors"]
+    ok = df[df.status == "done"].copy()
+    varying = [f["name"] for f in factors if ok[f["name"]].nunique(dropna=False) > 1]
+    ok["label"] = [_label(r, factors, varying) for _, r in ok.iterrows()]
+    order = list(dict.fromkeys(ok.sort_values("index")["label"]))
+    for metric in summary["metrics"]:
+        data = []
+        for lab in order:
+            v = ok.loc[ok.label == lab, metric].astype(float)
+            v = v[np.isfinite(v)]
+            data.append(v.to_numpy())
+            if len(v):
+                rows += [(metric, lab, "mean", float(v.mean())), (metric, lab, "std", float(v.std(ddof=1)) if len(v) > 1 else float("nan")),
+                         (metric, lab, "p05", float(np.percentile(v, 5))), (metric, lab, "p95", float(np.percentile(v, 95))),
+                         (metric, lab, "n", float(len(v)))]
+        if not any(len(d) > 1 for d in data):
+            continue
+        fig = Figure(figsize=(max(6.4, 0.55 * len(order) + 2), 4.4))
+        ax = fig.add_subplot()
+        pos = [k for k, d in enumerate(data) if len(d) > 1]
+        ax.violinplot([data[k] for k in pos], positions=pos, showmedians=True, widths=0.8)
+        for k, d in enumerate(data):
+            ax.plot(np.full(len(d), k), d, ".", color="k", ms=3)
+        ax.set_xticks(range(len(order)), order, rotation=45, ha="right", fontsize=7)
+        ax.set_ylabel(metric)
+        ax.set_title(f"{metric} over seeds ({len(summary['seeds'])} per point)")
+        fig.tight_layout()
+        _save(fig, out, f"violin_{_stem(metric)}", figs,
+              f"Distribution of {metric} over the seeds at each design point (violins with medians; dots: the cases).")
+
+
+# -------------------------------------------------------------------------------------- output
+def _stem(metric: str) -> str:
+    return metric.replace(".", "_")
+
+
+def _save(fig, out: Path, stem: str, figs: list, caption: str) -> None:
+    fig.savefig(out / f"{stem}.png", dpi=110)
+    fig.savefig(out / f"{stem}.pdf")
+    figs.append({"stem": stem, "caption": caption})
+
+
+def _md_table(df: pd.DataFrame) -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, r in df.iterrows():
+        lines.append("| " + " | ".join(f"{v:.4g}" if isinstance(v, float) else str(v) for v in r) + " |")
+    return "\n".join(lines)
+
+
+def _sentences(summary, ind: pd.DataFrame) -> list[str]:
+    out = []
+    kind = summary["design_spec"]["kind"]
+    for metric in summary["metrics"]:
+        m = ind[ind.metric == metric]
+        if kind == "morris" and not m[m.statistic == "mu_star"].empty:
+            ms = m[m.statistic == "mu_star"].sort_values("value", ascending=False)
+            sg = m[m.statistic == "sigma"].set_index("factor").value
+            top = ms.iloc[0]
+            out.append(f"- {metric}: the most influential factor is {top.factor} (mu* = {top.value:.3g}, sigma = "
+                       f"{sg.get(top.factor, float('nan')):.3g}); then " + ", ".join(ms.factor.iloc[1:4]) + ".")
+        if kind == "saltelli" and not m[m.statistic == "ST"].empty:
+            st = m[m.statistic == "ST"].sort_values("value", ascending=False)
+            s1 = m[m.statistic == "S1"].set_index("factor").value
+            top = st.iloc[0]
+            out.append(f"- {metric}: {top.factor} has the largest total index (ST = {top.value:.3f}, S1 = "
+                       f"{s1.get(top.factor, float('nan')):.3f}); the first-order indices sum to {s1.sum():.2f} "
+                       f"({'little' if s1.sum() > 0.9 else 'noticeable'} interaction).")
+        if kind == "oat" and not m[m.statistic == "range"].empty:
+            rg = m[m.statistic == "range"].sort_values("value", ascending=False)
+            top = rg.iloc[0]
+            eff = m[(m.statistic == "effect") & (m.factor == top.factor)].value
+            out.append(f"- {metric}: one at a time, {top.factor} moves it most (range {top.value:.3g}, "
+                       f"highest minus lowest level {float(eff.iloc[0]) if len(eff) else float('nan'):.3g}).")
+        means = m[m.statistic == "mean"]
+        if len(summary.get("seeds") or []) > 1 and not means.empty:
+            lo, hi = means.sort_values("value").iloc[0], means.sort_values("value").iloc[-1]
+            out.append(f"- {metric}: mean over seeds from {lo.value:.3g} ({lo.factor}) to {hi.value:.3g} ({hi.factor}).")
+    return out
+
+
+def analyze(name: str, folder: Path | None = None) -> dict:
+    """Analyse study ``name`` from ``reports/studies/NAME/``; returns {"indices": DataFrame, "figures": [...]}."""
+    store = Store(name, folder)
+    try:
+        summary = store.read_summary()
+        df = store.read_table()
+    except FileNotFoundError as exc:
+        raise AnalysisError(f"{store.dir}: no stored results ({exc.filename}); run 'python -m study sweep {name}' first") from None
+    if "design_spec" not in summary:
+        raise AnalysisError(f"{store.dir / 'summary.json'}: no 'design_spec'; rerun the sweep with this version")
+    if not (df.status == "done").any():
+        raise AnalysisError(f"{store.dir}: no case is done yet ({len(df)} planned)")
+    kind = summary["design_spec"]["kind"]
+    final = store.dir / "analysis"
+    tmp = Path(tempfile.mkdtemp(prefix=".analysis.", dir=store.dir))
+    try:
+        rows, figs, notes = [], [], []
+        if kind == "morris":
+            morris(df, summary, rows, figs, tmp, notes)
+        elif kind == "saltelli":
+            sobol(df, summary, rows, figs, tmp, notes)
+        elif kind == "oat":
+            oat(df, summary, rows, figs, tmp, notes)
+        elif kind == "grid":
+            grid(df, summary, rows, figs, tmp, notes)
+        elif kind in ("lhs", "sobol"):
+            sampled(df, summary, rows, figs, tmp, notes)
+        elif kind == "optuna":
+            from study.sweeps.tuning import analyze_tuning
+            analyze_tuning(df, summary, rows, figs, tmp, notes, store)
+        if len(summary.get("seeds") or []) > 1:
+            seeds(df, summary, rows, figs, tmp, notes)
+        ind = pd.DataFrame(rows, columns=["metric", "factor", "statistic", "value"])
+        ind.to_csv(tmp / "indices.csv", index=False)
+        atomic_write_json(tmp / "figures.json", figs)
+        n_failed = int((df.status == "failed").sum())
+        lines = [f"# Study `{name}`", "", f"Question: {summary['question']}", "",
+                 f"Design: {summary['design']}. Scenario: {summary['scenario']}"
+                 + (f", shortened to {summary['duration']:g} s" if summary.get("duration") else "") + ".",
+                 f"Cases: {summary['n_cases']} planned, {summary['n_done']} done, {summary['n_failed']} failed"
+                 + ("" if summary.get("completed") else " (the study is NOT complete)") + ".", ""]
+        if n_failed:
+            causes = df[df.status == "failed"].failure.fillna("?").str.slice(0, 120).value_counts()
+            lines += ["Failed cases by cause:", ""] + [f"- {n} x {c}" for c, n in causes.items()] + [""]
+        lines += ["## Findings", ""] + _sentences(summary, ind) + [f"- {n}" for n in notes] + [""]
+        for metric in ind.metric.unique():
+            sub = ind[ind.metric == metric]
+            wide = sub.pivot_table(index="factor", columns="statistic", values="value", aggfunc="first").reset_index()
+            lines += [f"## {metric}", "", _md_table(wide), ""]
+        lines += ["## Figures", ""] + [f"- `{f['stem']}.png`: {f['caption']}" for f in figs] + [""]
+        (tmp / "findings.md").write_text("\n".join(lines))
+        old = None
+        if final.exists():
+            old = store.dir / f".analysis.old.{os.getpid()}"
+            os.replace(final, old)
+        os.replace(tmp, final)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"indices": ind, "figures": figs, "folder": final}

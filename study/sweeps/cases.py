@@ -1,0 +1,264 @@
+"""Cases: the inputs of one run (base, overrides, seed, duration), their hash, and the case function.
+
+A case is a plain JSON-able dict, so that it pickles to any worker (Exudyn objects do not pickle:
+the model is built inside :func:`run_case`, in the worker). Its key is the SHA-256 of the inputs
+that determine its result: the scenario (name and file digest), the parameter tables' digest, the
+overrides, the seed and the duration, or the function and its arguments. Changing any table or the
+scenario file changes every key, so stale results are never reused.
+
+:func:`run_case` is the one function every execution mode runs (process pool, Dask), importable
+from the package. It never raises for a failure of the case: a diverging run, an invalid override
+or an exception are returned as ``status = "failed"`` with their cause.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import importlib
+import inspect
+import json
+import math
+import os
+import time
+import tomllib
+import traceback
+
+from study import paths
+from study.sweeps.spec import StudyError, StudySpec
+
+
+# ------------------------------------------------------------------------------------- metrics
+def scalar(metrics: dict, name: str) -> float:
+    """Scalar value of metric ``name`` (dotted path into metrics.json; lists and dicts reduced).
+
+    The top-level name says the reduction: ``min_*`` takes the least of every leaf (the worst
+    clearance over obstacles and vehicles), anything else the largest (the worst deviation,
+    distance or error). Booleans count as 0/1; a missing or non-finite leaf gives NaN.
+    """
+    parts = name.split(".")
+    node = metrics.get(parts[0])
+    if isinstance(node, dict) and "value" in node and "unit" in node:
+        node = node["value"]
+    for part in parts[1:]:
+        if not isinstance(node, dict) or part not in node:
+            return float("nan")
+        node = node[part]
+    leaves = []
+
+    def walk(x):
+        if isinstance(x, dict):
+            for v in x.values():
+                walk(v)
+        elif isinstance(x, (list, tuple)):
+            for v in x:
+                walk(v)
+        elif isinstance(x, (bool, int, float)) and x is not None:
+            leaves.append(float(x))
+    walk(node)
+    leaves = [x for x in leaves if math.isfinite(x)]
+    if not leaves:
+        return float("nan")
+    return min(leaves) if parts[0].startswith("min_") else max(leaves)
+
+
+# ------------------------------------------------------------------------------------- targets
+def _split(target: str):
+    kind, _, rest = target.partition(":")
+    return kind, rest
+
+
+def _base_table_value(file: str, symbol: str, folder=None) -> float:
+    path = (folder or paths.PARAMS_DIR) / file
+    with open(path, newline="", encoding="utf-8-sig") as fh:
+        for row in csv.DictReader(fh):
+            if (row.get("symbol") or "").strip() == symbol:
+                return float(row["value"])
+    raise StudyError(f"{path}: no row '{symbol}'")
+
+
+def _base_scenario_value(scenario: str, key: str):
+    from study.scenario import scenario_path
+    doc = tomllib.loads(scenario_path(scenario).read_text())
+    node = doc
+    for part in key.split("."):
+        node = node[int(part)] if isinstance(node, list) else node[part]
+    return node
+
+
+def overrides_of(spec: StudySpec, values: dict):
+    """(parameter overrides {(file, symbol): v}, scenario overrides {key: v}, function kwargs) of a point."""
+    pov, sov, args = {}, {}, {}
+    for f in spec.factors:
+        v = values.get(f.name)
+        if v is None:
+            continue
+        for target, coeff in f.targets():
+            kind, rest = _split(target)
+            if kind == "scenario":
+                val = v
+                if f.scale:
+                    val = float(_base_scenario_value(spec.scenario, rest)) * float(v) * coeff
+                elif coeff != 1.0:
+                    val = float(v) * coeff
+                sov[rest] = val
+            elif kind == "arg":
+                args[rest] = v * coeff if coeff != 1.0 else v
+            else:
+                file, symbol = kind, rest
+                base = _base_table_value(file, symbol) if f.scale else 1.0
+                pov[(file, symbol)] = float(v) * base * coeff if f.scale else float(v) * coeff
+    return pov, sov, args
+
+
+def _file_digest(path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def base_digests(spec: StudySpec) -> dict:
+    """Digests of the base inputs (parameter tables, scenario file) for keys and provenance."""
+    if spec.function:
+        return {"function": spec.function}
+    from study.parameters import load_parameters
+    from study.scenario import scenario_path
+    return {"parameters_sha256": load_parameters().digest(),
+            "scenario_sha256": _file_digest(scenario_path(spec.scenario))}
+
+
+def make_case(spec: StudySpec, point, seed, digests: dict) -> dict:
+    """The JSON-able case of one design point and seed, with its key ``case_id``."""
+    pov, sov, args = overrides_of(spec, point.values)
+    if spec.scenario and seed is not None:
+        sov = {**sov, "seed": int(seed)}
+    inputs = {"scenario": spec.scenario, "function": spec.function, "duration": spec.duration,
+              "parameter_overrides": sorted([f, s, v] for (f, s), v in pov.items()),
+              "scenario_overrides": sorted([k, v] for k, v in sov.items()),
+              "arguments": sorted([k, v] for k, v in args.items()),
+              "seed": seed, "base": digests}
+    key = hashlib.sha256(json.dumps(inputs, sort_keys=True, default=str).encode()).hexdigest()[:20]
+    return {"case_id": key, "study": spec.name, "index": point.index, "seed": seed,
+            "factors": dict(point.values), "unit": list(point.unit) if point.unit else None,
+            "metrics": list(spec.metrics), "inputs": inputs}
+
+
+def cases(spec: StudySpec, pts) -> list[dict]:
+    digests = base_digests(spec)
+    seeds = list(spec.seeds) if spec.seeds else [None]
+    return [make_case(spec, p, s, digests) for p in pts for s in seeds]
+
+
+# --------------------------------------------------------------------------------- validation
+def check_spec(spec: StudySpec) -> None:
+    """Every target exists and every corner value passes the input validation (raises StudyError)."""
+    from study.parameters import ParameterError
+    from study.scenario import ScenarioError
+    from study.sweeps.overrides import table_files
+    file = spec.path
+    if spec.function:
+        fn = resolve_function(spec.function, file)
+        sig = inspect.signature(fn).parameters
+        for i, f in enumerate(spec.factors):
+            for t, _ in f.targets():
+                kind, rest = _split(t)
+                if kind != "arg" or rest not in sig:
+                    raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: a function study takes 'arg:NAME' "
+                                     f"with NAME one of {list(sig)}")
+        return
+    from study.scenario import available_scenarios, scenario_path
+    if not scenario_path(spec.scenario).is_file():
+        raise StudyError(f"{file}: 'scenario' {spec.scenario!r} is not a scenario; available: {available_scenarios()}")
+    tables = table_files()
+    for i, f in enumerate(spec.factors):
+        for t, _ in f.targets():
+            kind, rest = _split(t)
+            if kind == "scenario":
+                if f.scale:
+                    try:
+                        _base_scenario_value(spec.scenario, rest)
+                    except (KeyError, IndexError, ValueError, TypeError):
+                        raise StudyError(f"{file}: 'factors[{i}]' scales scenario key {rest!r}, which the scenario "
+                                         f"file does not set") from None
+                continue
+            if kind == "arg":
+                raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: 'arg:' targets belong to function studies")
+            if kind not in tables:
+                raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: no parameter table {kind!r}; "
+                                 f"expected 'scenario:key' or one of {sorted(tables)}")
+            if rest not in tables[kind]:
+                raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: {kind} has no symbol {rest!r}; "
+                                 f"expected one of {sorted(tables[kind])}")
+    from study.sweeps.overrides import load_parameters, load_scenario
+    for i, f in enumerate(spec.factors):
+        corners = [f.low, f.high] if f.is_range else list(f.values)
+        for v in corners:
+            pov, sov, _ = overrides_of(spec, {f.name: v})
+            try:
+                load_parameters("params", pov)
+                load_scenario(spec.scenario, sov)
+            except (ParameterError, ScenarioError) as exc:
+                raise StudyError(f"{file}: 'factors[{i}]' ({f.name} = {v!r}) is not an admissible input: {exc}") from None
+
+
+def resolve_function(ref: str, file=None):
+    mod, _, name = ref.partition(":")
+    try:
+        fn = getattr(importlib.import_module(mod), name)
+    except (ImportError, AttributeError) as exc:
+        raise StudyError(f"{file or ref}: 'function' {ref!r} cannot be imported ({exc})") from None
+    if not callable(fn):
+        raise StudyError(f"{file or ref}: 'function' {ref!r} is not callable")
+    return fn
+
+
+# ---------------------------------------------------------------------------------- the case
+def _one_thread():
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def run_case(case: dict) -> dict:
+    """Run one case and return its record (never raises for a failure of the case itself)."""
+    _one_thread()
+    t0 = time.perf_counter()
+    rec = {"case_id": case["case_id"], "status": "failed", "failure": None, "metrics": {},
+           "simulated_time": None, "worker_pid": os.getpid()}
+    inp = case["inputs"]
+    try:
+        if inp["function"]:
+            fn = resolve_function(inp["function"])
+            kwargs = dict((k, v) for k, v in inp["arguments"])
+            if "seed" in inspect.signature(fn).parameters and case["seed"] is not None:
+                kwargs["seed"] = case["seed"]
+            out = fn(**kwargs)
+            full = {k: float(v) for k, v in out.items()}
+            rec["metrics"] = {m: scalar({k: v for k, v in full.items()}, m) for m in case["metrics"]}
+            rec["status"] = "done"
+        else:
+            from study import metrics as metrics_mod
+            from study.runner import run_scenario
+            from study.sweeps.overrides import load_parameters, load_scenario
+            pov = {(f, s): v for f, s, v in inp["parameter_overrides"]}
+            sov = dict((k, v) for k, v in inp["scenario_overrides"])
+            p = load_parameters("params", pov)
+            sc = load_scenario(inp["scenario"], sov)
+            res = run_scenario(sc, parameters=p, duration=inp["duration"])
+            rec["simulated_time"] = res.simulated_time
+            if res.failure:
+                rec["failure"] = res.failure
+            else:
+                m = metrics_mod.compute(res.timeseries, sc, p, res.network_log)
+                rec["metrics"] = {name: scalar(m, name) for name in case["metrics"]}
+                rec["status"] = "done"
+            rec["parameters_sha256"] = p.digest()
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:                       # noqa: BLE001 - the cause is the record
+        tb = traceback.extract_tb(exc.__traceback__)
+        where = f" ({tb[-1].filename.rsplit('/', 1)[-1]}:{tb[-1].lineno})" if tb else ""
+        rec["failure"] = f"{type(exc).__name__}: {exc}{where}"
+    rec["wall_time"] = time.perf_counter() - t0
+    return rec
+
+
+def run_cases(batch: list) -> list:
+    """Run several cheap cases in one task (function studies: less scheduling overhead per case)."""
+    return [run_case(c) for c in batch]

@@ -1,0 +1,50 @@
+"""The ``sweep`` and ``analyze`` commands (exit status: 0 completed, 1 failed, 2 bad input, 130 interrupted)."""
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def main(args, argv=None) -> int:
+    from study.parameters import ParameterError
+    from study.scenario import ScenarioError
+    from study.sweeps.spec import StudyError, load_study
+    for opt in ("workers", "dask"):
+        v = getattr(args, opt, None)
+        if v is not None and v < 1:
+            print(f"error: --{opt} must be >= 1, got {v}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    if args.command == "analyze":
+        from study.sweeps.analyze import AnalysisError, analyze
+        name = Path(args.name).stem
+        try:
+            res = analyze(name)
+        except AnalysisError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"analysis of '{name}': {len(res['indices'])} indices, {len(res['figures'])} figures in {res['folder']}")
+        return EXIT_OK
+    from study.sweeps.execute import Interrupted, sweep
+    try:
+        spec = load_study(args.name)
+    except (StudyError, ParameterError, ScenarioError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    command = "python -m study " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    try:
+        summary = sweep(spec, workers=args.workers, dask=args.dask, scheduler=args.scheduler,
+                        retry_failed=args.retry_failed, progress=not args.no_progress, command=command)
+    except Interrupted as exc:
+        print(f"\ninterrupted: {exc}; stored cases are kept, rerun the same command to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"study '{spec.name}': {summary['n_done']} done, {summary['n_failed']} failed of {summary['n_cases']} "
+          f"in {summary['wall_time_s']:.0f} s (expected {spec.expected_wall_time_s:.0f} s); "
+          f"results in reports/studies/{spec.name}/", file=sys.stderr)
+    if args.analyze and summary["n_done"]:
+        from study.sweeps.analyze import analyze
+        res = analyze(spec.name)
+        print(f"analysis: {len(res['figures'])} figures in {res['folder']}", file=sys.stderr)
+    return EXIT_OK if summary["completed"] and summary["n_failed"] == 0 else EXIT_FAILED

@@ -1,0 +1,361 @@
+"""Running a study: every case through :func:`study.sweeps.cases.run_case`, locally or on Dask.
+
+Modes (the same case function and the same results in each):
+
+* local process pool (default): ``workers`` processes (default: every core), one thread each;
+* ``dask=N``: a ``distributed.LocalCluster`` of N worker processes with one thread each;
+* ``scheduler="tcp://HOST:8786"``: an existing Dask cluster (``dask scheduler`` on one machine,
+  ``dask worker tcp://HOST:8786 --nthreads 1`` on the others, the same package version on all).
+
+``distributed`` is the optional extra ``cluster`` and is imported only in the Dask modes.
+
+Each finished case is stored at once by this (the only writing) process. A rerun skips the cases
+already stored (failed ones too, unless ``retry_failed``: their failure is deterministic). Ctrl-C
+or SIGTERM stops the study: running cases are abandoned (they run again next time), the table and
+summary are rebuilt from what is stored and say ``completed: false``. A worker process that dies
+(killed, out of memory, a crash in native code) costs only the cases it was running: the pool is
+restarted, and a case that was running during two such deaths is recorded as failed with that cause.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import signal
+import sys
+import time
+from importlib import metadata
+
+from study.sweeps import cases as cases_mod
+from study.sweeps.design import describe, points
+from study.sweeps.spec import StudySpec
+from study.sweeps.store import Store
+
+MAX_WORKER_DEATHS = 2
+
+try:                                                    # Ctrl-C under the CLI's guard (study.exits)
+    from study.exits import Interrupted as _GuardInterrupt
+except ImportError:                                     # pragma: no cover
+    _GuardInterrupt = KeyboardInterrupt
+
+
+class _Single:
+    """Picklable wrapper: a one-case task returns a one-record list."""
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self, group):
+        return [self.fn(c) for c in group]
+
+
+class Interrupted(Exception):
+    """The study was stopped by Ctrl-C or SIGTERM (exit status 130)."""
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+def _init_worker():
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # the parent decides; workers are shut down by it
+
+
+class LocalRunner:
+    """A process pool (spawned processes: no inherited state, as on Dask)."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.pool = None
+        self.restart()
+
+    def restart(self):
+        if self.pool is not None:
+            self.pool.shutdown(wait=False, cancel_futures=True)
+        self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
+
+    def submit(self, fn, case):
+        return self.pool.submit(fn, case)
+
+    def wait(self, futures, timeout=1.0):
+        done, _ = cf.wait(futures, timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        return done
+
+    @staticmethod
+    def is_worker_death(exc) -> bool:
+        return isinstance(exc, cf.process.BrokenProcessPool)
+
+    def close(self, abandon=False):
+        if abandon:
+            for p in list((self.pool._processes or {}).values()):   # do not wait for running cases
+                if p.is_alive():
+                    p.terminate()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskRunner:
+    """A Dask client on a new LocalCluster (``n_workers``) or an existing scheduler (``address``)."""
+
+    def __init__(self, n_workers: int | None = None, address: str | None = None):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise SystemExit("error: the Dask modes need the optional extra: pip install -e '.[cluster]'") from None
+        self.cluster = None
+        if address:
+            self.client = Client(address, timeout="20s")
+        else:
+            self.cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                                        dashboard_address=None)
+            self.client = Client(self.cluster)
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or (n_workers or 1))
+
+    def restart(self):
+        pass
+
+    def submit(self, fn, case):
+        return self.client.submit(fn, case, key=f"case-{case['case_id']}", pure=False)
+
+    def wait(self, futures, timeout=1.0):
+        from distributed import wait
+        try:
+            return wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
+        except TimeoutError:
+            return set()
+        except Exception as exc:                        # distributed's own TimeoutError on older versions
+            if "Timeout" in type(exc).__name__:
+                return set()
+            raise
+
+    @staticmethod
+    def is_worker_death(exc) -> bool:
+        return False                                     # Dask retries lost tasks; KilledWorker is a failure
+
+    def close(self, abandon=False):
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def make_runner(workers=None, dask=None, scheduler=None):
+    if scheduler:
+        return DaskRunner(address=scheduler)
+    if dask:
+        return DaskRunner(n_workers=int(dask))
+    return LocalRunner(int(workers) if workers else default_workers())
+
+
+def mode_text(runner) -> str:
+    if isinstance(runner, DaskRunner):
+        return f"dask scheduler {runner.client.scheduler.address}, {runner.workers} worker(s)"
+    return f"local process pool, {runner.workers} worker(s)"
+
+
+def provenance(spec: StudySpec, digests: dict) -> dict:
+    from study.reproduce import git_commit
+    try:
+        version = metadata.version("iauv-coop")
+    except metadata.PackageNotFoundError:
+        version = "unknown"
+    try:
+        import exudyn
+        exu_version = exudyn.__version__
+    except ImportError:
+        exu_version = None
+    return {"package_version": version, "git_commit": git_commit(), "exudyn_version": exu_version,
+            **digests, "scenario": spec.scenario, "function": spec.function, "seed": list(spec.seeds or []),
+            "simulated_time": spec.duration, "study_file": spec.path.name,
+            "overrides": "per case in cases/<case_id>.json (inputs.parameter_overrides, inputs.scenario_overrides)"}
+
+
+def build_summary(spec, planned, store, wall, command, digests, failure=None, extra=None, n_points=None) -> dict:
+    recs = store.records()
+    ids = [c["case_id"] for c in planned]
+    n_done = sum(1 for i in ids if recs.get(i, {}).get("status") == "done")
+    n_failed = sum(1 for i in ids if recs.get(i, {}).get("status") == "failed")
+    summary = {
+        "study": spec.name, "question": spec.question, "design": describe(spec, n_points),
+        "design_spec": {"kind": spec.design.kind, "n": spec.design.n, "levels": spec.design.levels,
+                        "seed": spec.design.seed},
+        "scenario": spec.scenario or spec.function, "duration": spec.duration,
+        "factors": [{k: v for k, v in f.as_dict().items()} for f in spec.factors],
+        "metrics": list(spec.metrics), "seeds": list(spec.seeds or []),
+        "n_cases": len(planned), "n_done": n_done, "n_failed": n_failed,
+        "completed": failure is None and n_done + n_failed == len(planned),
+        "failure": failure, "expected_wall_time_s": spec.expected_wall_time_s,
+        "wall_time_note": spec.wall_time_note, "wall_time_s": wall, "command": command,
+        "provenance": provenance(spec, digests),
+    }
+    if extra:
+        summary.update(extra)
+    return summary
+
+
+def _bar(total, enabled, desc):
+    if not enabled:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=total, desc=desc, unit="case", file=sys.stderr, dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}] {postfix}")
+
+
+class _SigTerm:
+    """SIGTERM behaves like Ctrl-C in the driver (a killed study stops cleanly)."""
+
+    def __enter__(self):
+        self.old = None
+        try:
+            self.old = signal.signal(signal.SIGTERM, self._raise)
+        except ValueError:                              # not the main thread
+            pass
+        return self
+
+    @staticmethod
+    def _raise(signum, frame):
+        raise KeyboardInterrupt
+
+    def __exit__(self, *exc):
+        if self.old is not None:
+            signal.signal(signal.SIGTERM, self.old)
+
+
+def execute(todo: list[dict], runner, store: Store, commit: str, fn=None, on_done=None, progress=True,
+            desc="cases", max_cases=None, batch: int = 1) -> dict:
+    """Run ``todo`` through ``runner``, storing each record as it completes.
+
+    Returns counts {"ran", "done", "failed"}. Raises :class:`Interrupted` on Ctrl-C/SIGTERM after
+    abandoning the running cases (nothing partial is stored). ``max_cases`` stops after that many
+    completions (for tests of resuming), raising :class:`Interrupted` as an interrupt would.
+    """
+    if batch > 1 and fn is None:                         # cheap cases: several per task, recorded one by one
+        queue = [todo[i:i + batch] for i in range(0, len(todo), batch)]
+        fn = cases_mod.run_cases
+    else:
+        queue = [[c] for c in todo]
+        fn = fn or cases_mod.run_case
+        single = fn
+        fn = _Single(single)
+    deaths: dict[str, int] = {}
+    running: dict = {}
+    counts = {"ran": 0, "done": 0, "failed": 0}
+    bar = _bar(len(todo), progress, desc)
+    depth = max(1, runner.workers) * 4
+
+    def _finish(case, rec):
+        store.write_case(case, rec, commit)
+        counts["ran"] += 1
+        counts[rec["status"]] = counts.get(rec["status"], 0) + 1
+        if on_done is not None:
+            on_done(case, rec)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"done {counts['done']}, failed {counts['failed']}")
+        if max_cases is not None and counts["ran"] >= max_cases:
+            raise KeyboardInterrupt
+
+    try:
+        with _SigTerm():
+            while queue or running:
+                while queue and len(running) < depth:
+                    group = queue.pop(0)
+                    running[runner.submit(fn, group)] = group
+                broken = False
+                for fut in runner.wait(running.keys()):
+                    group = running.pop(fut)
+                    try:
+                        recs = fut.result()
+                    except Exception as exc:              # noqa: BLE001
+                        if runner.is_worker_death(exc):
+                            broken = True
+                            running[fut] = group          # handled with the other cases of the broken pool
+                            continue
+                        recs = [{"case_id": c["case_id"], "status": "failed",
+                                 "failure": f"{type(exc).__name__}: {exc}", "metrics": {}} for c in group]
+                    for case, rec in zip(group, recs):
+                        _finish(case, rec)
+                if broken:
+                    # the pool broke (a worker died): its cases run again, at the back of the queue so that
+                    # they meet other neighbours; a case present at MAX_WORKER_DEATHS deaths is recorded failed
+                    for fut in list(running):
+                        group = running.pop(fut)
+                        for case in group:
+                            deaths[case["case_id"]] = deaths.get(case["case_id"], 0) + 1
+                        if len(group) > 1:                # find the culprit: its cases one per task
+                            queue.extend([c] for c in group)
+                            continue
+                        case = group[0]
+                        if deaths[case["case_id"]] < MAX_WORKER_DEATHS:
+                            queue.append(group)
+                        else:
+                            _finish(case, {"case_id": case["case_id"], "status": "failed", "metrics": {},
+                                           "failure": f"worker process died {MAX_WORKER_DEATHS} times while "
+                                                      "running this case (killed, out of memory or crashed)"})
+                    runner.restart()
+    except (KeyboardInterrupt, _GuardInterrupt):
+        for fut in running:
+            fut.cancel()
+        left = sum(len(g) for g in running.values()) + sum(len(g) for g in queue)
+        raise Interrupted(f"interrupted with {left} case(s) not finished") from None
+    finally:
+        if bar is not None:
+            bar.close()
+    return counts
+
+
+def sweep(spec: StudySpec, workers=None, dask=None, scheduler=None, retry_failed=False, progress=True,
+          command=None, max_cases=None, folder=None, batch=None) -> dict:
+    """Run (or resume) study ``spec``; returns its summary (raises :class:`Interrupted`)."""
+    if spec.design.kind == "optuna":
+        from study.sweeps.tuning import tune
+        return tune(spec, workers=workers, dask=dask, scheduler=scheduler, progress=progress,
+                    command=command, max_cases=max_cases, folder=folder)
+    from study.reproduce import git_commit
+    command = command or f"python -m study sweep {spec.name}"
+    store = Store(spec.name, folder)
+    digests = cases_mod.base_digests(spec)
+    pts = points(spec)
+    planned = [cases_mod.make_case(spec, p, s, digests) for p in pts for s in (spec.seeds or [None])]
+    recs = store.records()
+    skip = {"done", "failed"} if not retry_failed else {"done"}
+    todo = [c for c in planned if recs.get(c["case_id"], {}).get("status") not in skip]
+    commit = git_commit()
+    t0 = time.perf_counter()
+    prior_wall = 0.0
+    try:
+        prior = store.read_summary()
+        if prior.get("n_cases") == len(planned):
+            prior_wall = float(prior.get("wall_time_s") or 0.0)
+    except (OSError, ValueError):
+        pass
+    store.write_summary(build_summary(spec, planned, store, prior_wall, command, digests,
+                                      failure="running" if todo else None, n_points=len(pts)))
+    print(f"study '{spec.name}': {describe(spec, len(pts))}; {len(planned)} case(s), {len(planned) - len(todo)} already stored, "
+          f"{len(todo)} to run (expected about {spec.expected_wall_time_s:.0f} s for the whole study)", file=sys.stderr)
+    failure = None
+    counts = {"ran": 0, "done": 0, "failed": 0}
+    runner = None
+    try:
+        if todo:
+            runner = make_runner(workers, dask, scheduler)
+            print(f"  on {mode_text(runner)}", file=sys.stderr)
+            counts = execute(todo, runner, store, commit, progress=progress, desc=spec.name, max_cases=max_cases,
+                             batch=batch or (64 if spec.function else 1))
+    except Interrupted as exc:
+        failure = str(exc)
+        raise
+    finally:
+        if runner is not None:
+            runner.close(abandon=failure is not None)
+        wall = prior_wall + time.perf_counter() - t0
+        store.write_table(store.table(spec, planned))
+        summary = build_summary(spec, planned, store, wall, command, digests, failure=failure,
+                                extra={"ran_this_time": counts["ran"]}, n_points=len(pts))
+        store.write_summary(summary)
+    return summary

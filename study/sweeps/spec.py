@@ -1,0 +1,302 @@
+"""Study definitions: ``params/studies/<name>.toml``, their schema and validation.
+
+Schema (every key is checked; an unknown key at any depth is an error)::
+
+    name = "smoke"                  # must equal the file name
+    question = "..."                # what the study answers, one sentence
+    scenario = "paper"              # a scenario of params/scenarios/ ...
+    # function = "module:callable"  # ... or a pure function f(**inputs) -> {metric: value} (engine checks)
+    duration = 20.0                 # optional: shortens the scenario [s]
+    metrics = ["min_hull_obstacle_clearance", "estimation_error.world_position.rms"]
+    seeds = [1, 2, 3]               # optional: Monte Carlo seeds (scenario seed if absent)
+    expected_wall_time_s = 90       # on this 2-core machine, with 2 workers
+    wall_time_note = "..."          # optional: how the estimate was obtained
+
+    [design]
+    kind = "oat"                    # oat | grid | lhs | sobol | morris | saltelli | optuna
+    n = 8                           # lhs/sobol: samples; morris: trajectories r; saltelli: base N;
+                                    # optuna: trials; oat: levels per factor when a factor has a range
+    levels = 4                      # morris only
+    seed = 1                        # sampler seed
+    # optuna only: objective = {"final_distance_to_gd" = 1.0, "control_effort" = 0.01} (weights, minimised)
+    #              constraints = [{metric = "...", min = 0.5}, {metric = "...", max = 0.05}]
+
+    [[factors]]
+    name = "k_O"                                  # column name in the results
+    target = "table3_vehicle_environment.csv:k_O" # a table row "file.csv:symbol", "scenario:dotted.key"
+                                                  # or, for a function study, "arg:name"
+    low = 5.0                                     # a range (low, high) ...
+    high = 40.0
+    # values = [5.0, 10.0, 20.0]                  # ... or a list of values (numbers, booleans, strings)
+    scale = false                                 # true: values multiply the base value of every target
+    also = ["table1_vehicle_vehicle.csv:R2"]      # further targets set with the same value (or scaled)
+    tie = {"table1_vehicle_vehicle.csv:R2" = 2.0} # further targets set to value * coefficient
+    unit = "N m^2"
+    paper = 10.0                                  # the paper's value, marked on figures
+    log = false                                   # sample the range uniformly in log10
+
+The loader checks types and ranges, that every target exists (table file and symbol, or a key of
+the scenario file, or an argument of the function), and that every override it generates for the
+design's corner values is accepted by the parameter and scenario validation.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from study import paths
+
+DESIGNS = ("oat", "grid", "lhs", "sobol", "morris", "saltelli", "optuna")
+
+
+class StudyError(ValueError):
+    """A study file is missing or holds an inadmissible entry (the message names the file and the key)."""
+
+
+@dataclass(frozen=True)
+class Factor:
+    name: str
+    target: str
+    low: float | None = None
+    high: float | None = None
+    values: tuple | None = None
+    scale: bool = False
+    also: tuple = ()
+    tie: tuple = ()                 # ((target, coefficient), ...)
+    unit: str = ""
+    paper: object = None
+    log: bool = False
+
+    @property
+    def is_range(self) -> bool:
+        return self.values is None
+
+    def targets(self):
+        """(target, coefficient) pairs: the factor's value times coefficient is set on each."""
+        return [(self.target, 1.0)] + [(t, 1.0) for t in self.also] + list(self.tie)
+
+    def from_unit(self, u: float) -> float:
+        """Map u in [0, 1] onto the range (uniform, or uniform in log10)."""
+        if self.log:
+            return float(10 ** (math.log10(self.low) + u * (math.log10(self.high) - math.log10(self.low))))
+        return float(self.low + u * (self.high - self.low))
+
+    def as_dict(self) -> dict:
+        return {"name": self.name, "target": self.target, "low": self.low, "high": self.high,
+                "values": list(self.values) if self.values is not None else None, "unit": self.unit,
+                "scale": self.scale, "also": list(self.also), "tie": [list(x) for x in self.tie],
+                "paper": self.paper, "log": self.log}
+
+
+@dataclass(frozen=True)
+class Design:
+    kind: str
+    n: int | None = None
+    levels: int = 4
+    seed: int = 1
+    objective: tuple = ()          # ((metric, weight), ...)
+    constraints: tuple = ()        # ((metric, "min"|"max", bound), ...)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    name: str
+    question: str
+    scenario: str | None
+    function: str | None
+    duration: float | None
+    metrics: tuple
+    seeds: tuple | None
+    expected_wall_time_s: float
+    wall_time_note: str
+    design: Design
+    factors: tuple
+    path: Path
+    raw: dict = field(repr=False, default_factory=dict)
+
+    def problem(self) -> dict:
+        """SALib problem of the range factors (bounds in the factors' own units, or log10)."""
+        fs = [f for f in self.factors if f.is_range]
+        return {"num_vars": len(fs), "names": [f.name for f in fs], "bounds": [[0.0, 1.0]] * len(fs)}
+
+
+def study_path(name: str) -> Path:
+    return paths.STUDY_DEFS_DIR / f"{name}.toml"
+
+
+def available_studies() -> list[str]:
+    return sorted(p.stem for p in paths.STUDY_DEFS_DIR.glob("*.toml"))
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _unknown(d: dict, known, file, where):
+    bad = sorted(set(d) - set(known))
+    if bad:
+        raise StudyError(f"{file}: unknown key(s) {[where + k for k in bad]}; expected {sorted(known)}")
+
+
+def _factor(i, d, file) -> Factor:
+    where = f"factors[{i}]."
+    if not isinstance(d, dict):
+        raise StudyError(f"{file}: 'factors[{i}]' must be a table")
+    _unknown(d, ("name", "target", "low", "high", "values", "scale", "also", "tie", "unit", "paper", "log"), file, where)
+    name, target = d.get("name"), d.get("target")
+    if not isinstance(name, str) or not name.isidentifier():
+        raise StudyError(f"{file}: '{where}name' must be an identifier-like string, got {name!r}")
+    if not isinstance(target, str) or ":" not in target:
+        raise StudyError(f"{file}: '{where}target' must be 'file.csv:symbol', 'scenario:key.path' or 'arg:name', got {target!r}")
+    has_range = "low" in d or "high" in d
+    if has_range == ("values" in d):
+        raise StudyError(f"{file}: '{where}' needs either 'low' and 'high' or 'values', not both or neither")
+    low = high = values = None
+    log = d.get("log", False)
+    if not isinstance(log, bool):
+        raise StudyError(f"{file}: '{where}log' must be true or false, got {log!r}")
+    if has_range:
+        low, high = d.get("low"), d.get("high")
+        if not (_is_num(low) and _is_num(high)) or not low < high:
+            raise StudyError(f"{file}: '{where}low' and '{where}high' must be finite numbers with low < high, got {low!r}, {high!r}")
+        if log and low <= 0:
+            raise StudyError(f"{file}: '{where}low' must be > 0 with log = true, got {low!r}")
+        low, high = float(low), float(high)
+    else:
+        values = d["values"]
+        if not isinstance(values, list) or not values or not all(
+                _is_num(v) or isinstance(v, (bool, str)) for v in values):
+            raise StudyError(f"{file}: '{where}values' must be a non-empty list of numbers, booleans or strings, got {values!r}")
+        if len(set(map(repr, values))) != len(values):
+            raise StudyError(f"{file}: '{where}values' holds repeated values {values!r}")
+        values = tuple(values)
+    scale = d.get("scale", False)
+    if not isinstance(scale, bool):
+        raise StudyError(f"{file}: '{where}scale' must be true or false, got {scale!r}")
+    also = d.get("also", [])
+    if not isinstance(also, list) or not all(isinstance(t, str) and ":" in t for t in also):
+        raise StudyError(f"{file}: '{where}also' must be a list of targets, got {also!r}")
+    tie = d.get("tie", {})
+    if not isinstance(tie, dict) or not all(_is_num(v) for v in tie.values()):
+        raise StudyError(f"{file}: '{where}tie' must be a table target = coefficient, got {tie!r}")
+    unit = d.get("unit", "")
+    if not isinstance(unit, str):
+        raise StudyError(f"{file}: '{where}unit' must be a string, got {unit!r}")
+    paper = d.get("paper")
+    if paper is not None and not (_is_num(paper) or isinstance(paper, (bool, str))):
+        raise StudyError(f"{file}: '{where}paper' must be a number, boolean or string, got {paper!r}")
+    return Factor(name, target, low, high, values, scale, tuple(also), tuple((k, float(v)) for k, v in tie.items()),
+                  unit, paper, log)
+
+
+def _design(d, file, n_factors) -> Design:
+    if not isinstance(d, dict):
+        raise StudyError(f"{file}: missing table [design]")
+    _unknown(d, ("kind", "n", "levels", "seed", "objective", "constraints"), file, "design.")
+    kind = d.get("kind")
+    if kind not in DESIGNS:
+        raise StudyError(f"{file}: 'design.kind' must be one of {list(DESIGNS)}, got {kind!r}")
+    n = d.get("n")
+    if kind in ("lhs", "sobol", "morris", "saltelli", "optuna") and n is None:
+        raise StudyError(f"{file}: 'design.n' is required for design '{kind}'")
+    if n is not None and (not isinstance(n, int) or isinstance(n, bool) or n < 1):
+        raise StudyError(f"{file}: 'design.n' must be a positive integer, got {n!r}")
+    if kind == "sobol" or kind == "saltelli":
+        if n is not None and n & (n - 1):
+            raise StudyError(f"{file}: 'design.n' must be a power of 2 for design '{kind}' (balance of the Sobol sequence), got {n}")
+    levels = d.get("levels", 4)
+    if not isinstance(levels, int) or isinstance(levels, bool) or levels < 2 or levels % 2:
+        raise StudyError(f"{file}: 'design.levels' must be an even integer >= 2, got {levels!r}")
+    seed = d.get("seed", 1)
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise StudyError(f"{file}: 'design.seed' must be a non-negative integer, got {seed!r}")
+    objective, constraints = d.get("objective", {}), d.get("constraints", [])
+    if kind == "optuna":
+        if not isinstance(objective, dict) or not objective or not all(_is_num(v) for v in objective.values()):
+            raise StudyError(f"{file}: 'design.objective' must be a table metric = weight for design 'optuna', got {objective!r}")
+        if not isinstance(constraints, list):
+            raise StudyError(f"{file}: 'design.constraints' must be a list of tables, got {constraints!r}")
+        cons = []
+        for k, c in enumerate(constraints):
+            if not isinstance(c, dict):
+                raise StudyError(f"{file}: 'design.constraints[{k}]' must be a table")
+            _unknown(c, ("metric", "min", "max"), file, f"design.constraints[{k}].")
+            if not isinstance(c.get("metric"), str) or len(set(c) & {"min", "max"}) != 1 \
+                    or not _is_num(c.get("min", c.get("max"))):
+                raise StudyError(f"{file}: 'design.constraints[{k}]' needs a 'metric' and one number 'min' or 'max', got {c!r}")
+            bound = "min" if "min" in c else "max"
+            cons.append((c["metric"], bound, float(c[bound])))
+        constraints = tuple(cons)
+        objective = tuple((k, float(v)) for k, v in objective.items())
+    elif objective or constraints:
+        raise StudyError(f"{file}: 'design.objective' and 'design.constraints' belong to design 'optuna' only")
+    else:
+        objective, constraints = (), ()
+    if kind in ("morris", "saltelli") and n_factors < 2:
+        raise StudyError(f"{file}: design '{kind}' needs at least 2 factors with a range")
+    return Design(kind, n, levels, seed, objective, constraints)
+
+
+def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
+    """Load and validate a study by name (``params/studies/<name>.toml``) or path; raises :class:`StudyError`."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml":
+        path = study_path(str(name_or_path))
+    if not path.is_file():
+        raise StudyError(f"{path}: no such study; available: {available_studies()}")
+    try:
+        doc = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{path}: not valid TOML ({exc})") from None
+    _unknown(doc, ("name", "question", "scenario", "function", "duration", "metrics", "seeds",
+                   "expected_wall_time_s", "wall_time_note", "design", "factors"), path, "")
+    if doc.get("name") != path.stem:
+        raise StudyError(f"{path}: 'name' must equal the file name {path.stem!r}, got {doc.get('name')!r}")
+    question = doc.get("question")
+    if not isinstance(question, str) or not question.strip():
+        raise StudyError(f"{path}: 'question' must be a non-empty string")
+    scenario, function = doc.get("scenario"), doc.get("function")
+    if (scenario is None) == (function is None):
+        raise StudyError(f"{path}: give exactly one of 'scenario' (a scenario name) or 'function' ('module:callable')")
+    if scenario is not None and not isinstance(scenario, str):
+        raise StudyError(f"{path}: 'scenario' must be a scenario name, got {scenario!r}")
+    if function is not None and (not isinstance(function, str) or function.count(":") != 1):
+        raise StudyError(f"{path}: 'function' must be 'module:callable', got {function!r}")
+    duration = doc.get("duration")
+    if duration is not None and (not _is_num(duration) or duration <= 0):
+        raise StudyError(f"{path}: 'duration' must be a number > 0 [s], got {duration!r}")
+    metrics = doc.get("metrics")
+    if not isinstance(metrics, list) or not metrics or not all(isinstance(m, str) and m for m in metrics) \
+            or len(set(metrics)) != len(metrics):
+        raise StudyError(f"{path}: 'metrics' must be a non-empty list of distinct metric names, got {metrics!r}")
+    seeds = doc.get("seeds")
+    if seeds is not None and (not isinstance(seeds, list) or not seeds or not all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds) or len(set(seeds)) != len(seeds)):
+        raise StudyError(f"{path}: 'seeds' must be a non-empty list of distinct non-negative integers, got {seeds!r}")
+    ewt = doc.get("expected_wall_time_s")
+    if not _is_num(ewt) or ewt <= 0:
+        raise StudyError(f"{path}: 'expected_wall_time_s' must be a number > 0 (on this 2-core machine), got {ewt!r}")
+    note = doc.get("wall_time_note", "")
+    if not isinstance(note, str):
+        raise StudyError(f"{path}: 'wall_time_note' must be a string")
+    raw_factors = doc.get("factors")
+    if not isinstance(raw_factors, list) or not raw_factors:
+        raise StudyError(f"{path}: at least one [[factors]] table is required")
+    factors = tuple(_factor(i, f, path) for i, f in enumerate(raw_factors))
+    names = [f.name for f in factors]
+    if len(set(names)) != len(names):
+        raise StudyError(f"{path}: factor names must be distinct, got {names}")
+    design = _design(doc.get("design"), path, sum(f.is_range for f in factors))
+    if design.kind in ("lhs", "sobol", "morris", "saltelli", "optuna"):
+        listed = [f.name for f in factors if not f.is_range and design.kind != "optuna"]
+        if listed:
+            raise StudyError(f"{path}: design '{design.kind}' samples ranges; factor(s) {listed} give 'values' "
+                             "(use low/high, or an 'oat'/'grid' design)")
+    spec = StudySpec(path.stem, question.strip(), scenario, function, float(duration) if duration else None,
+                     tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path, doc)
+    if check_targets:
+        from study.sweeps.cases import check_spec
+        check_spec(spec)
+    return spec

@@ -1,0 +1,139 @@
+"""Persistence of a study: one JSON per case the moment it completes, the table and summary rebuilt from them.
+
+Layout of ``reports/studies/NAME/`` (see CONTRACTS.md)::
+
+    cases/<case_id>.json   one record per finished case (done or failed), written atomically
+    results.parquet        one row per planned case, rebuilt from cases/ (atomically replaced)
+    results.csv            the same table
+    summary.json           the study, its design and its progress: completed only when every case is done
+
+Every file is written to a temporary name in the same folder and renamed into place
+(``os.replace`` is atomic on POSIX), so an interrupted or killed study never leaves a truncated
+file: at worst the last case's record is missing and the case runs again.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+
+from study import paths
+
+
+def study_dir(name: str) -> Path:
+    return Path(paths.STUDIES_DIR) / name
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _clean(x):
+    """JSON without NaN/inf (they become null)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    return x
+
+
+def atomic_write_json(path: Path, obj, indent: int | None = 2) -> None:
+    atomic_write_bytes(path, (json.dumps(_clean(obj), indent=indent, default=str) + "\n").encode())
+
+
+class Store:
+    """The results folder of one study."""
+
+    def __init__(self, name: str, folder: Path | None = None):
+        self.dir = Path(folder) if folder else study_dir(name)
+        self.cases_dir = self.dir / "cases"
+        self._records = None
+
+    def record_path(self, case_id: str) -> Path:
+        return self.cases_dir / f"{case_id}.json"
+
+    def write_case(self, case: dict, rec: dict, commit: str) -> None:
+        """Store one finished case (inputs, seed, metrics, status, failure, wall time, commit)."""
+        body = {**{k: case[k] for k in ("case_id", "study", "index", "seed", "factors", "unit", "inputs")},
+                **{k: rec.get(k) for k in ("status", "failure", "metrics", "wall_time", "simulated_time",
+                                           "worker_pid", "parameters_sha256")},
+                "commit": commit}
+        atomic_write_json(self.record_path(case["case_id"]), body, indent=None)
+        if self._records is not None:
+            self._records[case["case_id"]] = body
+
+    def records(self, reload: bool = False) -> dict[str, dict]:
+        """Every stored record by case_id (unreadable files, which atomic writes never leave, are ignored).
+
+        Read from disk once, then kept up to date by :meth:`write_case`."""
+        if self._records is not None and not reload:
+            return self._records
+        out = {}
+        if not self.cases_dir.is_dir():
+            return out
+        for p in self.cases_dir.glob("*.json"):
+            try:
+                rec = json.loads(p.read_text())
+            except (OSError, ValueError):
+                continue
+            out[rec.get("case_id", p.stem)] = rec
+        self._records = out
+        return out
+
+    def table(self, spec, planned: list[dict]) -> pd.DataFrame:
+        """One row per planned case (missing ones with status 'pending'), in design order."""
+        recs = self.records()
+        rows = []
+        range_names = [f.name for f in spec.factors if f.is_range]
+        for c in planned:
+            r = recs.get(c["case_id"], {})
+            row = {"case_id": c["case_id"], "index": c["index"], "seed": c["seed"]}
+            for f in spec.factors:
+                row[f.name] = c["factors"].get(f.name)
+            if c.get("unit"):
+                row.update({f"u_{n}": u for n, u in zip(range_names, c["unit"])})
+            metrics = r.get("metrics") or {}
+            for m in spec.metrics:
+                v = metrics.get(m)
+                row[m] = float("nan") if v is None else float(v)
+            row.update({"status": r.get("status", "pending"), "failure": r.get("failure"),
+                        "wall_time": r.get("wall_time"), "commit": r.get("commit")})
+            rows.append(row)
+        df = pd.DataFrame(rows)
+        for f in spec.factors:                     # mixed None/number/bool columns: keep them readable
+            if df[f.name].map(lambda v: isinstance(v, (str, bool))).any():
+                df[f.name] = df[f.name].map(lambda v: None if v is None else str(v))
+        return df
+
+    def write_table(self, df: pd.DataFrame) -> None:
+        import io
+        buf = io.BytesIO()
+        df.to_parquet(buf, index=False)
+        atomic_write_bytes(self.dir / "results.parquet", buf.getvalue())
+        atomic_write_bytes(self.dir / "results.csv", df.to_csv(index=False).encode())
+
+    def write_summary(self, summary: dict) -> None:
+        atomic_write_json(self.dir / "summary.json", summary)
+
+    def read_summary(self) -> dict:
+        return json.loads((self.dir / "summary.json").read_text())
+
+    def read_table(self) -> pd.DataFrame:
+        return pd.read_parquet(self.dir / "results.parquet")
