@@ -192,6 +192,18 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     perr = perr[np.isfinite(perr)]
     est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))), "max": float(perr.max())}
     m["estimation_error"] = _m(est, "m", "estimated against true distance vectors (Table 4) and world positions")
+    inside = np.all([np.linalg.norm(P[i] - gd_end, axis=1) <= R for i in range(n)], axis=0)
+    outside = np.flatnonzero(~inside)
+    if not inside[-1]:
+        arrival = float("nan")
+    else:
+        arrival = float(t[outside[-1] + 1]) if outside.size else float(t[0])
+    m["arrival_time"] = _m(arrival, "s", f"first time from which every vehicle stays within R = {R} m of G_d(t_end) "
+                                         "(NaN if not inside at the end)")
+    thrust = np.array([df[f"v{i}_thrust_max"].to_numpy() for i in range(1, n + 1)])
+    effort = float(np.trapezoid(thrust, t, axis=1).mean() / (t[-1] - t[0])) if t[-1] > t[0] else float("nan")
+    m["control_effort"] = _m(effort, "N", "time mean of the largest thruster command of a vehicle, averaged over "
+                                          "the vehicles")
     if network_log is not None:
         m["acoustic_load"] = _m(acoustic_load(network_log, float(t[-1]), n), "byte/s")
     return m

@@ -1,0 +1,224 @@
+"""The study engine (study/sweeps): designs, execution, storage, resuming, failures, analysis.
+
+Most tests use pure functions (study.sweeps.testfunctions) so that they check the engine without
+the simulator; the ones marked slow run short multibody cases of the ``smoke`` study.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import threading
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from study import paths
+from study.sweeps.analyze import analyze
+from study.sweeps.execute import Interrupted, sweep
+from study.sweeps.spec import StudyError, available_studies, load_study
+from study.sweeps.store import Store
+
+
+@pytest.fixture
+def studies_dir(tmp_path, monkeypatch):
+    out = tmp_path / "studies"
+    monkeypatch.setattr(paths, "STUDIES_DIR", out)
+    return out
+
+
+def write_study(tmp_path, name, body):
+    path = tmp_path / f"{name}.toml"
+    path.write_text(f'name = "{name}"\n' + body)
+    return path
+
+
+LINEAR = '''question = "engine test"
+function = "study.sweeps.testfunctions:linear"
+metrics = ["f"]
+expected_wall_time_s = 30
+[design]
+kind = "grid"
+[[factors]]
+name = "x"
+target = "arg:x"
+values = {values}
+{extra}
+'''
+
+
+def linear_study(tmp_path, name, values, extra=""):
+    return load_study(write_study(tmp_path, name, LINEAR.format(values=values, extra=extra)))
+
+
+def test_ishigami_sobol_indices_recovered_through_the_engine(studies_dir):
+    spec = load_study("ishigami")
+    summary = sweep(spec, workers=2, progress=False, batch=512)
+    assert summary["completed"] and summary["n_done"] == 5120, f"Ishigami study not complete: {summary['n_done']}"
+    ind = analyze("ishigami")["indices"].set_index(["factor", "statistic"]).value
+    exact = {"S1": [0.3139, 0.4424, 0.0], "ST": [0.5576, 0.4424, 0.2437]}
+    for stat, values in exact.items():
+        for name, want in zip(["x1", "x2", "x3"], values):
+            got, conf = ind[(name, stat)], ind[(name, f"{stat}_conf")]
+            # the 95 % confidence interval of SALib's bootstrap must cover the analytic index
+            assert abs(got - want) <= conf, f"Ishigami {stat}({name}) = {got:.3f} +- {conf:.3f}, exact {want}"
+            assert conf < 0.1, f"{stat}({name}) confidence interval {conf:.3f} too wide to mean anything"
+    figs = json.loads((studies_dir / "ishigami" / "analysis" / "figures.json").read_text())
+    assert figs and all((studies_dir / "ishigami" / "analysis" / f"{f['stem']}.{e}").is_file()
+                        for f in figs for e in ("png", "pdf")), "Sobol figure files missing"
+
+
+def test_failing_case_is_recorded_and_the_study_goes_on(tmp_path, studies_dir):
+    spec = linear_study(tmp_path, "failing", "[0.0, 0.25, 0.75, 1.0]",
+                        '[[factors]]\nname = "fail_above"\ntarget = "arg:fail_above"\nvalues = [0.5]\n')
+    summary = sweep(spec, workers=2, progress=False)
+    df = Store("failing").read_table()
+    assert summary["n_done"] == 2 and summary["n_failed"] == 2, summary
+    failed = df[df.status == "failed"]
+    assert sorted(failed.x) == [0.75, 1.0], "the two cases above the threshold must fail"
+    assert failed.failure.str.contains("FloatingPointError: deliberate failure").all(), failed.failure.tolist()
+    assert np.allclose(df[df.status == "done"].sort_values("x").f, [0.0, 0.5]), "the other cases must still be done"
+    # a rerun does not retry deterministic failures unless asked to
+    assert sweep(spec, workers=1, progress=False)["ran_this_time"] == 0
+    assert sweep(spec, workers=1, progress=False, retry_failed=True)["ran_this_time"] == 2
+
+
+def test_killed_worker_costs_only_its_case(tmp_path, studies_dir):
+    spec = linear_study(tmp_path, "crash", "[0.0, 0.5, 2.0, 1.0]",
+                        '[[factors]]\nname = "crash_above"\ntarget = "arg:crash_above"\nvalues = [1.5]\n')
+    summary = sweep(spec, workers=2, progress=False, batch=1)
+    df = Store("crash").read_table().set_index("x")
+    assert df.loc[2.0, "status"] == "failed" and "worker process died" in df.loc[2.0, "failure"], df.loc[2.0].to_dict()
+    assert (df.drop(index=2.0).status == "done").all(), df.status.to_dict()
+    assert summary["n_done"] == 3 and summary["completed"]
+
+
+def test_interrupted_study_resumes_without_redoing_finished_cases(tmp_path, studies_dir):
+    values = [round(0.1 * k, 1) for k in range(8)]
+    spec = linear_study(tmp_path, "resume", str(values),
+                        '[[factors]]\nname = "sleep"\ntarget = "arg:sleep"\nvalues = [0.6]\n')
+    cases_dir = studies_dir / "resume" / "cases"
+
+    def kill_after_two():                        # SIGTERM, as `kill PID` would, once two cases are stored
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            if cases_dir.is_dir() and len(list(cases_dir.glob("*.json"))) >= 2:
+                os.kill(os.getpid(), signal.SIGTERM)
+                return
+            time.sleep(0.05)
+    killer = threading.Thread(target=kill_after_two, daemon=True)
+    t0 = time.perf_counter()
+    killer.start()
+    with pytest.raises(Interrupted):
+        sweep(spec, workers=1, progress=False, batch=1)
+    killer.join()
+    store = Store("resume")
+    first = store.records(reload=True)
+    summary = store.read_summary()
+    assert not summary["completed"] and "interrupted" in summary["failure"], summary
+    assert 0 < len(first) < 8, f"expected some but not all cases stored after the interrupt, got {len(first)}"
+    table = store.read_table()
+    assert (table.status == "done").sum() == len(first) and (table.status == "pending").sum() == 8 - len(first)
+    before = {cid: (store.record_path(cid).stat().st_mtime_ns, rec["worker_pid"]) for cid, rec in first.items()}
+    summary = sweep(spec, workers=1, progress=False, batch=1)
+    assert summary["completed"] and summary["n_done"] == 8
+    assert summary["ran_this_time"] == 8 - len(first), "the rerun must run exactly the cases not yet stored"
+    for cid, (mtime, pid) in before.items():
+        assert store.record_path(cid).stat().st_mtime_ns == mtime, f"finished case {cid} was run again"
+    assert time.perf_counter() - t0 < 120
+
+
+def test_study_files_are_validated_with_file_and_key(tmp_path, studies_dir):
+    good = (Path(paths.STUDY_DEFS_DIR) / "smoke.toml").read_text()
+    cases = {
+        "factors[0].colour": good.replace('unit = "x table"', 'unit = "x table"\ncolour = "red"'),
+        "design.kind": good.replace('kind = "grid"', 'kind = "random"'),
+        "sensors.csv has no symbol": good.replace("usbl_sigma_range_rel", "usbl_sigma_nonsense"),
+        "no parameter table": good.replace("sensors.csv:usbl_sigma_range_min", "sensor.csv:usbl_sigma_range_min"),
+        "'expected_wall_time_s'": good.replace("expected_wall_time_s = 100", 'expected_wall_time_s = "soon"'),
+        "'seeds'": good.replace("seeds = [2015]", "seeds = [1, 1]"),
+    }
+    for needle, text in cases.items():
+        path = tmp_path / "bad" / "smoke.toml"
+        path.parent.mkdir(exist_ok=True)
+        path.write_text(text)
+        with pytest.raises(StudyError) as err:
+            load_study(path)
+        assert str(path) in str(err.value) and needle in str(err.value), f"{needle}: {err.value}"
+    # a value that the table's own rule rejects (k_O must be > 0) is caught before anything runs
+    bad = write_study(tmp_path, "negative", '''question = "q"
+scenario = "paper"
+metrics = ["min_hull_obstacle_clearance"]
+expected_wall_time_s = 10
+[design]
+kind = "oat"
+[[factors]]
+name = "k_O"
+target = "table3_vehicle_environment.csv:k_O"
+values = [-1.0, 10.0]
+''')
+    with pytest.raises(StudyError, match=r"factors\[0\].*k_O.*out of range"):
+        load_study(bad)
+    from study.cli import main
+    assert main(["sweep", str(bad), "--no-progress"]) == 2
+
+
+def test_every_shipped_study_is_valid():
+    names = available_studies()
+    for required in ("smoke", "gains", "gains_sobol", "avoidance", "sensors", "acoustics", "tuning"):
+        assert required in names, f"study {required} not shipped in params/studies/"
+    for name in names:
+        spec = load_study(name)
+        assert spec.expected_wall_time_s > 0 and spec.wall_time_note, f"{name}: state the expected wall time and how"
+
+
+def test_overrides_go_through_the_table_validation():
+    from study.parameters import ParameterError
+    from study.sweeps.overrides import load_parameters, load_scenario
+    base = load_parameters()
+    p = load_parameters("params", {("table1_vehicle_vehicle.csv", "R"): 6.0, ("table1_vehicle_vehicle.csv", "R2"): 12.0})
+    assert p.vehicle_vehicle.R == 6.0 and p.vehicle_vehicle.R2 == 12.0 and p.digest() != base.digest()
+    with pytest.raises(ParameterError, match="R2"):             # the cross-check R2 == 2 R still applies
+        load_parameters("params", {("table1_vehicle_vehicle.csv", "R"): 6.0})
+    with pytest.raises(ParameterError, match="unknown symbol"):
+        load_parameters("params", {("table1_vehicle_vehicle.csv", "Q"): 6.0})
+    sc = load_scenario("paper", {"trajectory.speed": 0.2, "seed": 7})
+    assert sc.trajectory.speed == 0.2 and sc.seed == 7 and sc.path.name == "paper.toml"
+    from study.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match="speed"):
+        load_scenario("paper", {"trajectory.speed": -1.0})
+
+
+@pytest.mark.slow
+def test_smoke_local_pool_and_dask_cluster_give_identical_results(studies_dir, monkeypatch):
+    pytest.importorskip("distributed")
+    spec = replace(load_study("smoke"), duration=1.0)      # 1 s instead of 4 s: identity does not need length
+    local = sweep(spec, workers=2, progress=False)
+    assert local["completed"] and local["n_done"] == 3, local
+    a = Store("smoke").read_table()
+    monkeypatch.setattr(paths, "STUDIES_DIR", studies_dir.parent / "dask")
+    remote = sweep(spec, dask=2, progress=False)
+    assert remote["completed"] and remote["n_done"] == 3, remote
+    b = Store("smoke").read_table()
+    metrics = list(spec.metrics)
+    assert list(a.case_id) == list(b.case_id), "same cases, same keys"
+    assert np.array_equal(a[metrics].to_numpy(), b[metrics].to_numpy()), "local pool and Dask results differ"
+    assert a[metrics].notna().all().all(), "every smoke metric must be finite"
+    # the analysis rebuilds from the stored results alone: simulating is made impossible
+    import study.runner
+    import study.sweeps.cases
+
+    def no_sim(*args, **kwargs):
+        raise AssertionError("the analysis must not simulate")
+    monkeypatch.setattr(study.runner, "run_scenario", no_sim)
+    monkeypatch.setattr(study.sweeps.cases, "run_case", no_sim)
+    res = analyze("smoke")
+    assert (studies_dir.parent / "dask" / "smoke" / "analysis" / "findings.md").is_file()
+    assert set(res["indices"].metric) >= set(metrics)
+    # a rerun finds every case stored
+    assert sweep(spec, workers=2, progress=False)["ran_this_time"] == 0
