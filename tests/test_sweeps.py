@@ -222,3 +222,35 @@ def test_smoke_local_pool_and_dask_cluster_give_identical_results(studies_dir, m
     assert set(res["indices"].metric) >= set(metrics)
     # a rerun finds every case stored
     assert sweep(spec, workers=2, progress=False)["ran_this_time"] == 0
+
+
+def test_optuna_search_meets_its_constraint_and_resumes(tmp_path, studies_dir):
+    spec = load_study(write_study(tmp_path, "tune", '''question = "minimise 2 x subject to x^2 >= 0.25"
+function = "study.sweeps.testfunctions:linear"
+metrics = ["f", "x_squared"]
+expected_wall_time_s = 60
+wall_time_note = "test"
+[design]
+kind = "optuna"
+n = 30
+seed = 3
+objective = {f = 1.0}
+constraints = [{metric = "x_squared", min = 0.25}]
+[[factors]]
+name = "x"
+target = "arg:x"
+low = 0.0
+high = 1.0
+paper = 1.0
+'''))
+    with pytest.raises(Interrupted):
+        sweep(spec, workers=2, progress=False, max_cases=6)
+    first = len(Store("tune").records(reload=True))
+    summary = sweep(spec, workers=2, progress=False)
+    assert summary["completed"], summary
+    stored = Store("tune").records(reload=True)
+    assert first >= 6 and summary["ran_this_time"] + first >= 30 - 2, "the resumed search must keep the first trials"
+    ind = analyze("tune")["indices"].set_index(["metric", "factor", "statistic"]).value
+    best = ind[("gain", "x", "best")]
+    assert 0.5 <= best <= 0.6, f"constrained optimum x = 0.5, found {best:.3f}"
+    assert len(stored) <= 32

@@ -183,7 +183,8 @@ def build_summary(spec, planned, store, wall, command, digests, failure=None, ex
     summary = {
         "study": spec.name, "question": spec.question, "design": describe(spec, n_points),
         "design_spec": {"kind": spec.design.kind, "n": spec.design.n, "levels": spec.design.levels,
-                        "seed": spec.design.seed},
+                        "seed": spec.design.seed, "objective": [list(x) for x in spec.design.objective],
+                        "constraints": [list(x) for x in spec.design.constraints]},
         "scenario": spec.scenario or spec.function, "duration": spec.duration,
         "factors": [{k: v for k, v in f.as_dict().items()} for f in spec.factors],
         "metrics": list(spec.metrics), "seeds": list(spec.seeds or []),

@@ -294,6 +294,11 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
         if listed:
             raise StudyError(f"{path}: design '{design.kind}' samples ranges; factor(s) {listed} give 'values' "
                              "(use low/high, or an 'oat'/'grid' design)")
+    if design.kind == "optuna":
+        need = [m for m, _ in design.objective] + [m for m, _, _ in design.constraints]
+        missing = [m for m in need if m not in metrics]
+        if missing:
+            raise StudyError(f"{path}: 'metrics' must list the objective and constraint metrics {missing}")
     spec = StudySpec(path.stem, question.strip(), scenario, function, float(duration) if duration else None,
                      tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path, doc)
     if check_targets:

@@ -1,0 +1,210 @@
+"""Gain tuning with optuna: a search whose trials are cases of the study engine.
+
+Why optuna: its TPE sampler handles constraints (trials that break the hull clearance or formation
+bound are kept as infeasible rather than discarded), it works ask-and-tell, so every trial is an
+ordinary case run by the same case function on the local pool or on Dask (``workers`` trials in
+flight), and its SQLite storage (``reports/studies/NAME/optuna.db``) keeps every trial: an
+interrupted search resumes where it stopped. (scipy's differential evolution would need its
+population evaluated in lock-step and keeps no state between runs.)
+
+The cost is the weighted sum of the metrics of ``design.objective`` (minimised); each
+``design.constraints`` entry is a bound on a metric. A trial whose cost or constraint metric is NaN
+(a diverged run, or the swarm not inside the final sphere, so no arrival time) is infeasible.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from study.sweeps import cases as cases_mod
+from study.sweeps.design import Point
+from study.sweeps.store import Store
+
+
+def cost_and_violations(spec_design_objective, spec_design_constraints, metrics: dict):
+    """(cost, [violation >= 0 ... ]) of one record; NaN metrics make the cost inf and violations 1e9."""
+    cost = 0.0
+    for m, w in spec_design_objective:
+        v = metrics.get(m)
+        v = float("nan") if v is None else float(v)
+        cost += w * v
+    viol = []
+    for m, bound, b in spec_design_constraints:
+        v = metrics.get(m)
+        v = float("nan") if v is None else float(v)
+        if not math.isfinite(v):
+            viol.append(1e9)
+        else:
+            viol.append(max(0.0, b - v) if bound == "min" else max(0.0, v - b))
+    if not math.isfinite(cost):
+        cost = float("inf")
+        viol = [max(x, 1e9) for x in viol] or [1e9]
+    return cost, viol
+
+
+def _distributions(spec):
+    import optuna
+    out = {}
+    for f in spec.factors:
+        if f.is_range:
+            out[f.name] = optuna.distributions.FloatDistribution(f.low, f.high, log=f.log)
+        else:
+            out[f.name] = optuna.distributions.CategoricalDistribution(list(f.values))
+    return out
+
+
+def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=None, max_cases=None, folder=None):
+    import optuna
+    from study.reproduce import git_commit
+    from study.sweeps.execute import Interrupted, _SigTerm, build_summary, make_runner, mode_text
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    command = command or f"python -m study sweep {spec.name}"
+    store = Store(spec.name, folder)
+    store.dir.mkdir(parents=True, exist_ok=True)
+    digests = cases_mod.base_digests(spec)
+    seed = (spec.seeds or [None])[0]
+    d = spec.design
+    storage = f"sqlite:///{store.dir / 'optuna.db'}"
+    sampler = optuna.samplers.TPESampler(seed=d.seed, n_startup_trials=min(10, max(2, d.n // 4)))
+    study = optuna.create_study(storage=storage, study_name=spec.name, direction="minimize", sampler=sampler,
+                                load_if_exists=True)
+    dists = _distributions(spec)
+    commit = git_commit()
+    recs = store.records()
+
+    def case_of(trial_number, params):
+        return cases_mod.make_case(spec, Point(trial_number, dict(params), None), seed, digests)
+
+    def tell(trial, rec):
+        cost, viol = cost_and_violations(d.objective, d.constraints, rec.get("metrics") or {})
+        for (m, bound, _b), v in zip(d.constraints, viol):
+            trial.set_constraint(f"{m}_{bound}", v)      # feasible when every value is <= 0
+        if rec.get("status") == "done" and math.isfinite(cost):
+            study.tell(trial, cost)
+        else:
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+
+    # trials left RUNNING by an interrupted search: use a stored result, or run the same point again
+    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        c = case_of(t.number, t.params)
+        if c["case_id"] in recs:
+            tell(optuna.trial.Trial(study, t._trial_id), recs[c["case_id"]])
+        else:
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+            study.enqueue_trial(t.params, skip_if_exists=False)
+
+    def n_finished():
+        return len(study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)))
+
+    def planned():
+        trials = study.get_trials(deepcopy=False)
+        return [case_of(t.number, t.params) for t in trials if t.params]
+
+    t0 = time.perf_counter()
+    failure = None
+    runner = None
+    ran = 0
+    start = n_finished()
+    print(f"study '{spec.name}': optuna TPE, {d.n} trials, {start} already finished; storage {storage}", file=sys.stderr)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=d.n, initial=min(start, d.n), desc=spec.name, unit="trial", file=sys.stderr)
+    try:
+        with _SigTerm():
+            running = {}
+            while n_finished() < d.n or running:
+                while len(running) < (runner.workers if runner else 1) and n_finished() + len(running) < d.n:
+                    trial = study.ask(dists)
+                    c = case_of(trial.number, trial.params)
+                    if c["case_id"] in recs and recs[c["case_id"]].get("status") == "done":
+                        tell(trial, recs[c["case_id"]])
+                        continue
+                    if runner is None:
+                        runner = make_runner(workers, dask, scheduler)
+                        print(f"  on {mode_text(runner)}", file=sys.stderr)
+                    running[runner.submit(cases_mod.run_case, c)] = (trial, c)
+                if not running:
+                    continue
+                for fut in runner.wait(running.keys()):
+                    trial, c = running.pop(fut)
+                    try:
+                        rec = fut.result()
+                    except Exception as exc:            # noqa: BLE001
+                        rec = {"case_id": c["case_id"], "status": "failed", "metrics": {},
+                               "failure": f"{type(exc).__name__}: {exc}"}
+                    store.write_case(c, rec, commit)
+                    tell(trial, rec)
+                    ran += 1
+                    if bar is not None:
+                        best = study.best_value if any(t.state == optuna.trial.TrialState.COMPLETE for t in study.get_trials(deepcopy=False)) else float("nan")
+                        bar.update(1)
+                        bar.set_postfix_str(f"best cost {best:.4g}")
+                    if max_cases is not None and ran >= max_cases:
+                        raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        failure = f"interrupted after {ran} trial(s) this run"
+        raise Interrupted(failure) from None
+    finally:
+        if bar is not None:
+            bar.close()
+        if runner is not None:
+            runner.close(abandon=failure is not None)
+        p = planned()
+        store.write_table(store.table(spec, p))
+        n_target = d.n
+        summary = build_summary(spec, p, store, time.perf_counter() - t0, command, digests, failure=failure,
+                                extra={"ran_this_time": ran, "optuna_storage": "optuna.db", "n_trials": n_target},
+                                n_points=n_target)
+        summary["completed"] = failure is None and n_finished() >= n_target
+        store.write_summary(summary)
+    return summary
+
+
+def analyze_tuning(df, summary, rows, figs, out, notes, store):
+    """Best feasible trial against the paper's values; the history of the cost."""
+    obj = summary.get("objective") or []
+    d = summary["design_spec"]
+    spec_obj = [(m, w) for m, w in d.get("objective", [])]
+    spec_con = [tuple(c) for c in d.get("constraints", [])]
+    ok = df[df.status == "done"].copy()
+    if ok.empty:
+        notes.append("No trial finished.")
+        return
+    res = [cost_and_violations(spec_obj, spec_con, r.to_dict()) for _, r in ok.iterrows()]
+    ok["cost"] = [c for c, _ in res]
+    ok["feasible"] = [all(v == 0 for v in vv) and math.isfinite(c) for c, vv in res]
+    names = [f["name"] for f in summary["factors"]]
+    feas = ok[ok.feasible]
+    fig = Figure(figsize=(6.4, 4.0))
+    ax = fig.add_subplot()
+    ax.plot(ok["index"], ok.cost.replace(np.inf, np.nan), "o", mfc="none", color="0.5", label="infeasible or any")
+    ax.plot(feas["index"], feas.cost, "o", color="C0", label="feasible")
+    if not feas.empty:
+        ax.plot(feas.sort_values("index")["index"], feas.sort_values("index").cost.cummin(), "-", color="C3", label="best so far")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("cost")
+    ax.set_title("Gain search (optuna TPE): cost per trial")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    from study.sweeps.analyze import _save
+    _save(fig, out, "tuning_history", figs, "Cost of every trial of the gain search; filled: trials meeting the "
+                                            "constraints; red: the best feasible cost so far.")
+    if feas.empty:
+        notes.append(f"No feasible trial among {len(ok)} finished ones.")
+        return
+    best = feas.sort_values("cost").iloc[0]
+    rows.append(("cost", "(all)", "best", float(best.cost)))
+    for f in summary["factors"]:
+        rows.append(("gain", f["name"], "best", float(best[f["name"]])))
+        if f.get("paper") is not None:
+            rows.append(("gain", f["name"], "paper", float(f["paper"])))
+    for m in summary["metrics"]:
+        rows.append((m, "(best trial)", "value", float(best[m])))
+    notes.append(f"Best feasible trial {int(best['index'])} of {len(ok)} (cost {best.cost:.4g}): "
+                 + ", ".join(f"{f['name']} = {best[f['name']]:.3g} (paper {f.get('paper')})" for f in summary["factors"]) + ".")
