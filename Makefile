@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze clean
+.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze bench-sweeps clean
 
 # Optional arguments passed through to the CLI: SCENARIO=NAME|FILE, DURATION=SECONDS, PARAMS=FOLDER (relative to this folder).
 # Exit status: a failing command makes make stop with its own status 2 ("Error N" names the command's
@@ -51,6 +51,9 @@ sweep: $(STAMP) ## run or resume a study: make sweep STUDY=smoke [WORKERS=N] -> 
 
 analyze: $(STAMP) ## analyse a stored study: make analyze STUDY=smoke -> reports/studies/STUDY/analysis/
 	MPLBACKEND=Agg $(PY) -m study analyze $(or $(STUDY),smoke)
+
+bench-sweeps: $(STAMP) ## throughput of smoke-sized cases, 2 workers vs 1 -> reports/bench/sweeps.json
+	$(PY) -m study.sweeps.bench
 
 clean: ## remove generated outputs under reports/ (keeps reports/README.md)
 	find reports -mindepth 1 ! -name README.md -exec rm -rf {} +

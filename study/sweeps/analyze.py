@@ -178,6 +178,8 @@ def oat(df, summary, rows, figs, out, notes):
             if sub.empty:
                 continue
             g = sub.groupby(f["name"], sort=False)[metric].mean()
+            if f.get("paper") is not None and math.isfinite(base_v) and f["paper"] not in list(g.index):
+                g = pd.concat([g, pd.Series({f["paper"]: base_v})])   # the base case is the paper's level
             try:
                 order = sorted(g.index, key=float)
             except (TypeError, ValueError):

@@ -127,6 +127,7 @@ def base_digests(spec: StudySpec) -> dict:
 def make_case(spec: StudySpec, point, seed, digests: dict) -> dict:
     """The JSON-able case of one design point and seed, with its key ``case_id``."""
     pov, sov, args = overrides_of(spec, point.values)
+    sov = {**spec.fixed, **sov}
     if spec.scenario and seed is not None:
         sov = {**sov, "seed": int(seed)}
     inputs = {"scenario": spec.scenario, "function": spec.function, "duration": spec.duration,
@@ -187,10 +188,15 @@ def check_spec(spec: StudySpec) -> None:
                 raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: {kind} has no symbol {rest!r}; "
                                  f"expected one of {sorted(tables[kind])}")
     from study.sweeps.overrides import load_parameters, load_scenario
+    try:
+        load_scenario(spec.scenario, spec.fixed)
+    except ScenarioError as exc:
+        raise StudyError(f"{file}: '[fixed]' is not admissible: {exc}") from None
     for i, f in enumerate(spec.factors):
         corners = [f.low, f.high] if f.is_range else list(f.values)
         for v in corners:
             pov, sov, _ = overrides_of(spec, {f.name: v})
+            sov = {**spec.fixed, **sov}
             try:
                 load_parameters("params", pov)
                 load_scenario(spec.scenario, sov)

@@ -8,7 +8,8 @@ effect is then the change of a metric over the factor's whole range.
 
 kinds
 -----
-oat       the base case, then each factor alone over its values (or ``n`` levels of its range, default 5)
+oat       the base case, then each factor alone over its values (or ``n`` levels of its range, default 5);
+          a level equal to the factor's ``paper`` value is the base case itself and is not run twice
 grid      every combination of the factors' values (or ``n`` levels of each range, default 3)
 lhs       Latin hypercube of ``n`` points (``scipy.stats.qmc.LatinHypercube``, seeded)
 sobol     ``n`` points of a scrambled Sobol sequence (``scipy.stats.qmc.Sobol``, seeded)
@@ -72,6 +73,8 @@ def points(spec: StudySpec) -> list[Point]:
         pts = [Point(0, {f.name: None for f in spec.factors}, None)]
         for f in spec.factors:
             for v in _levels(f, d.n or 5):
+                if f.paper is not None and v == f.paper:
+                    continue                        # the base case (the study file marks it as the paper's value)
                 vals = {g.name: None for g in spec.factors}
                 vals[f.name] = v
                 pts.append(Point(len(pts), vals, None))

@@ -12,6 +12,9 @@ Schema (every key is checked; an unknown key at any depth is an error)::
     expected_wall_time_s = 90       # on this 2-core machine, with 2 workers
     wall_time_note = "..."          # optional: how the estimate was obtained
 
+    [fixed]                         # optional: scenario keys set in every case (dotted, quoted)
+    "trajectory.end" = [20.0, 0.0, 20.0]
+
     [design]
     kind = "oat"                    # oat | grid | lhs | sobol | morris | saltelli | optuna
     n = 8                           # lhs/sobol: samples; morris: trajectories r; saltelli: base N;
@@ -114,6 +117,7 @@ class StudySpec:
     design: Design
     factors: tuple
     path: Path
+    fixed: dict = field(default_factory=dict)
     raw: dict = field(repr=False, default_factory=dict)
 
     def problem(self) -> dict:
@@ -251,7 +255,7 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"{path}: not valid TOML ({exc})") from None
     _unknown(doc, ("name", "question", "scenario", "function", "duration", "metrics", "seeds",
-                   "expected_wall_time_s", "wall_time_note", "design", "factors"), path, "")
+                   "expected_wall_time_s", "wall_time_note", "design", "factors", "fixed"), path, "")
     if doc.get("name") != path.stem:
         raise StudyError(f"{path}: 'name' must equal the file name {path.stem!r}, got {doc.get('name')!r}")
     question = doc.get("question")
@@ -294,13 +298,20 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
         if listed:
             raise StudyError(f"{path}: design '{design.kind}' samples ranges; factor(s) {listed} give 'values' "
                              "(use low/high, or an 'oat'/'grid' design)")
+    fixed = doc.get("fixed", {})
+    if not isinstance(fixed, dict) or (fixed and function is not None):
+        raise StudyError(f"{path}: '[fixed]' must be a table of scenario keys (scenario studies only), got {fixed!r}")
+    for k, v in fixed.items():
+        if isinstance(v, dict):
+            raise StudyError(f"{path}: 'fixed.{k}': write dotted keys in quotes (\"trajectory.end\" = ...), not sub-tables")
     if design.kind == "optuna":
         need = [m for m, _ in design.objective] + [m for m, _, _ in design.constraints]
         missing = [m for m in need if m not in metrics]
         if missing:
             raise StudyError(f"{path}: 'metrics' must list the objective and constraint metrics {missing}")
     spec = StudySpec(path.stem, question.strip(), scenario, function, float(duration) if duration else None,
-                     tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path, doc)
+                     tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path,
+                     fixed=dict(fixed), raw=doc)
     if check_targets:
         from study.sweeps.cases import check_spec
         check_spec(spec)

@@ -1,0 +1,52 @@
+"""Throughput of smoke-sized cases on 1 and on 2 workers: ``python -m study.sweeps.bench`` -> reports/bench/sweeps.json.
+
+Runs the ``smoke`` study's case (the paper scenario shortened to its duration) with ``n`` seeds, first
+on one worker, then on two, each into a fresh temporary folder (nothing is reused), and prints the
+ratio of the throughputs measured in this one run. The load average of the machine is recorded
+with it, since this 2-core machine is shared.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from study import paths
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m study.sweeps.bench", description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", type=int, default=4, help="cases per run (default 4)")
+    ap.add_argument("--duration", type=float, default=None, help="simulated seconds per case (default: smoke's)")
+    args = ap.parse_args(argv)
+    from study.sweeps.execute import sweep
+    from study.sweeps.spec import load_study
+    spec = load_study("smoke")
+    spec = replace(spec, seeds=tuple(range(1, args.cases + 1)), duration=args.duration or spec.duration)
+    out = {"cases": args.cases, "duration": spec.duration, "runs": {}}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory(prefix="iauv-bench-") as tmp:
+            paths.STUDIES_DIR = Path(tmp)
+            load0 = os.getloadavg()[0]
+            t0 = time.perf_counter()
+            s = sweep(spec, workers=workers, progress=False, command="python -m study.sweeps.bench")
+            wall = time.perf_counter() - t0
+            out["runs"][str(workers)] = {"wall_time_s": wall, "cases_per_hour": 3600 * s["n_done"] / wall,
+                                         "n_done": s["n_done"], "load_average_1min_before": load0,
+                                         "load_average_1min_after": os.getloadavg()[0]}
+            print(f"{workers} worker(s): {s['n_done']} cases in {wall:.1f} s (load {load0:.1f} -> {os.getloadavg()[0]:.1f})")
+    r = out["runs"]["2"]["cases_per_hour"] / out["runs"]["1"]["cases_per_hour"]
+    out["speedup_2_vs_1"] = r
+    print(f"throughput 2 workers / 1 worker = {r:.2f} (target >= 1.8)")
+    dest = paths.REPORTS_DIR / "bench" / "sweeps.json"
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(json.dumps(out, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
