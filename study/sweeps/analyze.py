@@ -152,8 +152,14 @@ def _label(row, factors, varying):
     for f in factors:
         if f["name"] in varying:
             v = row[f["name"]]
+            if v is None or (isinstance(v, float) and math.isnan(v)):
+                continue                                  # at its base value
             parts.append(f"{f['name']}={_fmt(v)}")
     return ", ".join(parts) if parts else "base"
+
+
+def _axis(f) -> str:
+    return f"{f['name']} [{f['unit']}]" if f.get("unit") else f["name"]
 
 
 def _fmt(v):
@@ -190,15 +196,22 @@ def oat(df, summary, rows, figs, out, notes):
                      (metric, f["name"], "effect", hi - lo), (metric, f["name"], "range", float(g.max() - g.min()))]
             for lvl, v in g.items():
                 rows.append((metric, f"{f['name']}={_fmt(lvl)}", "value", float(v)))
-            bars.append((f["name"], float(g.min()), float(g.max()), _fmt(order[0]), _fmt(order[-1]), f.get("unit", "")))
+            lo_b, hi_b = float(g.min()), float(g.max())
+            if math.isfinite(base_v):                     # the bar spans the base case too
+                lo_b, hi_b = min(lo_b, base_v), max(hi_b, base_v)
+            levels = f"{_fmt(order[0])} .. {_fmt(order[-1])}" if len(order) > 1 else f"base .. {_fmt(order[0])}"
+            bars.append((f["name"], lo_b, hi_b, levels, f.get("unit", "")))
         if not bars:
             continue
         bars.sort(key=lambda b: b[2] - b[1])
         fig = Figure(figsize=(6.4, 0.6 * len(bars) + 1.6))
         ax = fig.add_subplot()
-        for k, (name, lo, hi, l0, l1, unit) in enumerate(bars):
+        for k, (name, lo, hi, levels, unit) in enumerate(bars):
             ax.barh(k, hi - lo, left=lo, color="C0", alpha=0.8)
-            ax.text(hi, k, f"  {l0} .. {l1} {unit}".rstrip(), va="center", fontsize=7)
+            ax.text(hi, k, f"  {levels} {unit}".rstrip(), va="center", fontsize=7)
+        xmin, xmax = min(b[1] for b in bars), max(b[2] for b in bars)
+        pad = 0.35 * (xmax - xmin) if xmax > xmin else max(abs(xmax), 1e-12) * 0.1
+        ax.set_xlim(xmin - 0.05 * pad, xmax + pad)
         ax.set_yticks(range(len(bars)), [b[0] for b in bars])
         if math.isfinite(base_v):
             ax.axvline(base_v, color="C3", lw=1, label=f"base case ({base_v:.3g})")
@@ -240,8 +253,8 @@ def grid(df, summary, rows, figs, out, notes):
                     if isinstance(pv, (int, float)) and not isinstance(pv, bool) and vals:
                         pos = float(np.interp(pv, [float(v) for v in vals], range(len(vals))))
                         (ax.axvline if axis == "x" else ax.axhline)(pos, color="r", ls="--", lw=1)
-                ax.set_xlabel(f"{fx['name']} [{fx.get('unit', '')}]")
-                ax.set_ylabel(f"{fy['name']} [{fy.get('unit', '')}]")
+                ax.set_xlabel(_axis(fx))
+                ax.set_ylabel(_axis(fy))
                 ax.set_title((f"{other[0]['name']} = {val}" if val is not None else metric), fontsize=9)
                 for (a, b), v in sub.groupby([fy["name"], fx["name"]])[metric].mean().items():
                     rows.append((metric, f"{fy['name']}={_fmt(a)}, {fx['name']}={_fmt(b)}"
@@ -258,6 +271,32 @@ def grid(df, summary, rows, figs, out, notes):
                 rows.append((metric, f"{f['name']}={_fmt(lvl)}", "mean", float(v)))
             lo, hi = float(g.iloc[0]), float(g.iloc[-1])
             rows.append((metric, f["name"], "effect", hi - lo))
+    if len(multi) == 1 or (len(numeric) < 2 and multi):
+        f = multi[0]
+        ms = summary["metrics"]
+        ncol = min(3, len(ms))
+        nrow = math.ceil(len(ms) / ncol)
+        fig = Figure(figsize=(3.6 * ncol, 3.0 * nrow))
+        for k, metric in enumerate(ms):
+            ax = fig.add_subplot(nrow, ncol, k + 1)
+            g = ok.groupby(f["name"])[metric]
+            x = list(g.mean().index)
+            xs = range(len(x)) if not pd.api.types.is_numeric_dtype(ok[f["name"]]) else x
+            ax.plot(xs, g.mean().to_numpy(), "o-")
+            if len(summary.get("seeds") or []) > 1:
+                ax.fill_between(xs, g.min().to_numpy(), g.max().to_numpy(), alpha=0.2, label="seed range")
+            if not pd.api.types.is_numeric_dtype(ok[f["name"]]):
+                ax.set_xticks(list(xs), [str(v) for v in x])
+            pv = f.get("paper")
+            if isinstance(pv, (int, float)) and not isinstance(pv, bool):
+                ax.axvline(pv, color="r", ls="--", lw=1, label="paper")
+            ax.set_xlabel(_axis(f), fontsize=8)
+            ax.set_title(metric, fontsize=8)
+            ax.tick_params(labelsize=7)
+            ax.ticklabel_format(axis="y", useOffset=False, style="sci", scilimits=(-3, 4))
+        fig.tight_layout()
+        _save(fig, out, f"lines_{f['name']}", figs,
+              f"Every metric against {f['name']} (mean over seeds); dashed red: the paper's value.")
 
 
 def sampled(df, summary, rows, figs, out, notes):
@@ -272,7 +311,7 @@ def sampled(df, summary, rows, figs, out, notes):
             ax.plot(x, y, ".", ms=4)
             rho = float(spearmanr(x, y).statistic) if len(ok) > 2 and y.nunique() > 1 else float("nan")
             rows.append((metric, f["name"], "spearman", rho))
-            ax.set_xlabel(f"{f['name']} [{f.get('unit', '')}]", fontsize=8)
+            ax.set_xlabel(_axis(f), fontsize=8)
             ax.set_title(f"rho = {rho:.2f}", fontsize=8)
             if k == 0:
                 ax.set_ylabel(metric, fontsize=8)
@@ -356,6 +395,9 @@ def _sentences(summary, ind: pd.DataFrame) -> list[str]:
             eff = m[(m.statistic == "effect") & (m.factor == top.factor)].value
             out.append(f"- {metric}: one at a time, {top.factor} moves it most (range {top.value:.3g}, "
                        f"highest minus lowest level {float(eff.iloc[0]) if len(eff) else float('nan'):.3g}).")
+        if kind == "grid" and not m[m.statistic == "effect"].empty:
+            e = m[m.statistic == "effect"].iloc[0]
+            out.append(f"- {metric}: from the lowest to the highest {e.factor} it changes by {e.value:.3g}.")
         means = m[m.statistic == "mean"]
         if len(summary.get("seeds") or []) > 1 and not means.empty:
             lo, hi = means.sort_values("value").iloc[0], means.sort_values("value").iloc[-1]

@@ -26,7 +26,8 @@ def main(argv=None) -> int:
     from study.sweeps.execute import sweep
     from study.sweeps.spec import load_study
     spec = load_study("smoke")
-    spec = replace(spec, seeds=tuple(range(1, args.cases + 1)), duration=args.duration or spec.duration)
+    one_point = tuple(replace(f, values=(1.0,)) for f in spec.factors)      # the table's noise, seeds 1..n
+    spec = replace(spec, factors=one_point, seeds=tuple(range(1, args.cases + 1)), duration=args.duration or spec.duration)
     out = {"cases": args.cases, "duration": spec.duration, "runs": {}}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory(prefix="iauv-bench-") as tmp:

@@ -29,3 +29,12 @@ def linear(x: float, y: float = 0.0, seed: int = 0, sleep: float = 0.0, fail_abo
     if fail_above is not None and x > fail_above:
         raise FloatingPointError(f"deliberate failure: x = {x} > {fail_above}")
     return {"f": 2.0 * x + y + seed / 1000.0, "x_squared": x * x}
+
+
+def toy(a: float = 1.0, b: float = 1.0, c: float = 0.0, layer: bool = False, seed: int = 0) -> dict:
+    """A smooth two-output function with seeded noise (for looking at the engine's figures)."""
+    import numpy as np
+    noise = np.random.default_rng(seed).normal(0.0, 0.05)
+    clearance = 1.0 - 0.5 * a + 0.8 * b - (0.3 if layer else 0.0) + 0.05 * c + noise
+    effort = a * b + 0.1 * c * c + noise
+    return {"clearance": clearance, "effort": effort}
