@@ -77,6 +77,8 @@ class LocalRunner:
     def restart(self):
         if self.pool is not None:
             self.pool.shutdown(wait=False, cancel_futures=True)
+        for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")              # inherited by the spawned workers before numpy loads
         self.pool = cf.ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker)
 
     def submit(self, fn, case):
