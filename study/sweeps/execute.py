@@ -115,13 +115,16 @@ class DaskRunner:
             self.cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None)
             self.client = Client(self.cluster)
-        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})) or (n_workers or 1))
+        self.workers = max(1, len(self.client.nthreads()) or (n_workers or 1))
 
     def restart(self):
         pass
 
-    def submit(self, fn, case):
-        return self.client.submit(fn, case, key=f"case-{case['case_id']}", pure=False)
+    def submit(self, fn, task):
+        """``task`` is a case, or a list of cases run together (see :func:`execute`)."""
+        first = task[0] if isinstance(task, list) else task
+        n = len(task) if isinstance(task, list) else 1
+        return self.client.submit(fn, task, key=f"case-{first['case_id']}-{n}", pure=False)
 
     def wait(self, futures, timeout=1.0):
         from distributed import wait
