@@ -113,12 +113,14 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     m["final_distance_to_gd"] = _m(final, "m", "each vehicle to G_d(t_end)")
     m["all_within_final_sphere"] = _m(bool(max(final) <= R), "bool", f"every final distance <= R = {R} m")
 
-    dev, dmin = {}, np.inf
+    dev, d_init, dmin = {}, {}, np.inf
     for i, j in itertools.combinations(range(n), 2):
         d = np.linalg.norm(P[i] - P[j], axis=1)
         dev[f"{i + 1}-{j + 1}"] = float(np.max(np.abs(d - d[0])))
+        d_init[f"{i + 1}-{j + 1}"] = float(d[0])
         dmin = min(dmin, float(d.min()))
     m["max_inter_vehicle_distance_deviation"] = _m(dev, "m", "max |d_ij(t) - d_ij(0)| per pair")
+    m["initial_inter_vehicle_distance"] = _m(d_init, "m", "d_ij(0) per pair")
     m["min_vehicle_vehicle_distance"] = _m(dmin, "m")
 
     r_hull = hull_bounding_radius(p)
