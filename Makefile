@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze bench-sweeps clean
+.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze bench-sweeps report clean
 
 # Optional arguments passed through to the CLI: SCENARIO=NAME|FILE, DURATION=SECONDS, PARAMS=FOLDER (relative to this folder).
 # Exit status: a failing command makes make stop with its own status 2 ("Error N" names the command's
@@ -54,6 +54,9 @@ analyze: $(STAMP) ## analyse a stored study: make analyze STUDY=smoke -> reports
 
 bench-sweeps: $(STAMP) ## throughput of smoke-sized cases, 2 workers vs 1 -> reports/bench/sweeps.json
 	$(PY) -m study.sweeps.bench
+
+report: $(STAMP) ## the PDF report from the stored results (reports/paper/, studies, params/) -> reports/report.pdf
+	MPLBACKEND=Agg $(PY) -m study report
 
 clean: ## remove generated outputs under reports/ (keeps reports/README.md)
 	find reports -mindepth 1 ! -name README.md -exec rm -rf {} +

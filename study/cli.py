@@ -9,6 +9,7 @@ run        run a scenario and store its time series (reports/runs/NAME/)
 reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
 sweep      run (or resume) a study of params/studies/NAME.toml -> reports/studies/NAME/
 analyze    indices, figures and findings of a study from its stored results -> reports/studies/NAME/analysis/
+report     the PDF report from the stored results (reports/report.pdf); never simulates
 
 Common options (one definition, :func:`add_params_option`, :func:`add_scenario_option`,
 :func:`add_duration_option`, reused by every command that needs them):
@@ -163,6 +164,15 @@ def _cmd_reproduce(args) -> int:
     return exits.EXIT_OK
 
 
+def _cmd_report(args) -> int:
+    from study import report
+    try:
+        report.build(args.output)
+    except report.ReportInputError as exc:          # missing stored results: bad input, nothing written
+        raise exits.InputError(str(exc)) from None
+    return exits.EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m study", description=__doc__.split("\n")[0],
                                      epilog=EXIT_CODES_HELP)
@@ -217,6 +227,11 @@ def build_parser() -> argparse.ArgumentParser:
                         epilog=EXIT_CODES_HELP)
     sa.add_argument("name", help="study name")
     sa.set_defaults(func=_cmd_sweeps)
+
+    sq = sub.add_parser("report", help="the PDF report from the stored results -> reports/report.pdf (never "
+                        "simulates)", epilog=EXIT_CODES_HELP)
+    sq.add_argument("--output", default=None, help="PDF path (default reports/report.pdf)")
+    sq.set_defaults(func=_cmd_report)
     return parser
 
 

@@ -1,0 +1,223 @@
+"""The PDF report (study.report): built from a small stored run in a temporary reports folder.
+
+A session fixture runs the paper scenario for a few seconds (so that every metric, obstacle force and
+figure exists) and stores it in the layout of ``make reproduce``, beside a fake study folder written
+as the [studies] contract describes. The report is then built into that folder and read back with
+pypdf: section titles, Table 1-8 headings, figure captions, the claims table, page count, bookmarks,
+and a second build giving the same text.
+"""
+from __future__ import annotations
+
+import json
+import types
+
+import numpy as np
+import pytest
+
+from study import claims, paths
+from study import report as report_mod
+
+RUN_SECONDS = 3.0
+PAGE_BOUNDS = (25, 90)
+
+
+def write_paper_run(root, params, duration=RUN_SECONDS):
+    """Run the paper scenario for ``duration`` s and store it as ``make reproduce`` does, under root/paper."""
+    from study import metrics as metrics_mod
+    from study.reproduce import provenance
+    from study.runner import run_scenario
+    r = run_scenario("paper", parameters=params, duration=duration)
+    assert r.failure is None, r.failure
+    out = root / "paper"
+    out.mkdir(parents=True)
+    r.timeseries.to_csv(out / "timeseries.csv", index=False)
+    r.network_log.to_csv(out / "network_log.csv", index=False)
+    m = metrics_mod.compute(r.timeseries, r.scenario, params, r.network_log)
+    m["provenance"] = provenance(params, r.scenario, r)
+    m["provenance"]["date_utc"] = "2026-12-15 06:00 UTC"
+    (out / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
+    return m
+
+
+def write_fake_study(root):
+    """A study folder following CONTRACTS.md (summary, results, analysis with indices and one figure)."""
+    from matplotlib.figure import Figure
+    s = root / "studies" / "fake"
+    an = s / "analysis"
+    an.mkdir(parents=True)
+    factors = [{"name": "k_s", "target": "table1_vehicle_vehicle.csv:k_s", "low": 5.0, "high": 15.0, "values": None,
+                "unit": "N/m^2"},
+               {"name": "k_O", "target": "table3_vehicle_environment.csv:k_O", "low": 5.0, "high": 20.0,
+                "values": None, "unit": "N m^2"}]
+    summary = {"study": "fake", "question": "Which gain moves the arrival time most?", "design": "morris",
+               "scenario": "paper", "duration": 5.0, "factors": factors, "metrics": ["arrival_time"],
+               "seeds": [1], "n_cases": 6, "n_done": 6, "n_failed": 0, "completed": True,
+               "expected_wall_time_s": 60.0, "wall_time_s": 55.0, "command": "python -m study sweep fake",
+               "provenance": {"git_commit": "abc"}}
+    (s / "summary.json").write_text(json.dumps(summary))
+    (s / "results.csv").write_text("case_id,k_s,k_O,seed,arrival_time,status\n" +
+                                   "".join(f"c{i},{5 + i},{5 + 2 * i},1,{400 + i},done\n" for i in range(6)))
+    (an / "indices.csv").write_text("metric,factor,statistic,value\n"
+                                    "arrival_time,k_s,mu_star,12.5\narrival_time,k_s,sigma,1.5\n"
+                                    "arrival_time,k_O,mu_star,0.75\narrival_time,k_O,sigma,0.25\n")
+    fig = Figure(figsize=(5, 3))
+    ax = fig.add_subplot()
+    ax.barh(["k_s", "k_O"], [12.5, 0.75])
+    fig.savefig(an / "tornado_arrival_time.png", dpi=80)
+    (an / "figures.json").write_text(json.dumps([{"stem": "tornado_arrival_time",
+                                                  "caption": "Morris mu_star of the arrival time per factor."}]))
+
+
+def use_reports(monkeypatch, root):
+    """Point every reports path of study.paths at ``root`` (the report reads them at call time)."""
+    monkeypatch.setattr(paths, "REPORTS_DIR", root)
+    for name, sub in (("PAPER_DIR", "paper"), ("FIGURES_DIR", "figures"), ("BENCH_DIR", "bench"),
+                      ("STUDIES_DIR", "studies"), ("STEPCHECK_DIR", "stepcheck"), ("REPORT_PDF", "report.pdf")):
+        monkeypatch.setattr(paths, name, root / sub)
+
+
+@pytest.fixture(scope="session")
+def stored(tmp_path_factory, params):
+    root = tmp_path_factory.mktemp("reports")
+    metrics = write_paper_run(root, params)
+    write_fake_study(root)
+    return root, metrics
+
+
+@pytest.fixture(scope="session")
+def built(stored):
+    root, metrics = stored
+    mp = pytest.MonkeyPatch()
+    try:
+        use_reports(mp, root)
+        pdf = report_mod.build(verbose=False)
+    finally:
+        mp.undo()
+    from pypdf import PdfReader
+    reader = PdfReader(pdf)
+    pages = [pg.extract_text() for pg in reader.pages]
+    return pdf, reader, pages, metrics
+
+
+def _flat(text: str) -> str:
+    return " ".join(text.split())
+
+
+@pytest.mark.slow
+def test_report_has_sections_tables_and_figure_captions(built):
+    pdf, reader, pages, metrics = built
+    assert pdf.name == "report.pdf" and pdf.is_file()
+    text = _flat("\n".join(pages))
+    for title in ("Title page and provenance", "Contents", "The model", "Tables 1-8 of the paper",
+                  "Assumed and sourced values", "The scenario and the reproduced figures", "The claims of sec. 4.1",
+                  "Studies", "Limitations"):
+        assert title in text, f"section '{title}' missing from the report text"
+    for n in range(1, 9):
+        assert f"Table {n}:" in text, f"heading 'Table {n}' missing"
+    for n in (5, 6, 7, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28):
+        assert f"Fig. {n}. " in text, f"caption of Fig. {n} missing"
+    # provenance on the title page, from the stored run
+    pv = metrics["provenance"]
+    first = _flat(pages[0])
+    for key in ("package_version", "exudyn_version", "parameters_sha256"):
+        assert str(pv[key]) in first, f"title page lacks {key} = {pv[key]}"
+    assert "2026-12-15 06:00 UTC" in first, "the date must be the one stored with the run"
+    # the fake study: its question, factors and the generated sentence with numbers
+    assert "Which gain moves the arrival time most?" in text
+    assert "k_s is the most influential factor (mu_star = 12.5) and k_O the least (mu_star = 0.75)" in text
+    # the bookmarks (outline)
+    titles = []
+
+    def walk(items):
+        for it in items:
+            if isinstance(it, list):
+                walk(it)
+            else:
+                titles.append(it.title)
+    walk(reader.outline)
+    assert any(t.startswith("Table 4:") for t in titles) and "Fig. 28" in titles, titles
+
+
+@pytest.mark.slow
+def test_claims_table_has_every_claim_with_a_value(built, params):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    rows = claims.evaluate(metrics, params)
+    assert {r.group for r in rows} == {c.group for c in claims.CLAIMS}
+    for r in rows:
+        assert r.value is not None, f"claim '{r.claim}' has no value on the stored run"
+        assert _flat(r.claim) in text, f"claim '{r.claim}' not in the report"
+        cell = f"{report_mod._fmt(r.value, 4)} {r.unit}"
+        assert cell in text, f"value '{cell}' of claim '{r.claim}' not in the report"
+    assert "not stored" not in text
+
+
+@pytest.mark.slow
+def test_page_count_within_bounds_and_a_second_build_gives_the_same_text(built, stored, monkeypatch, tmp_path):
+    pdf, reader, pages, metrics = built
+    assert PAGE_BOUNDS[0] <= len(pages) <= PAGE_BOUNDS[1], f"{len(pages)} pages, expected {PAGE_BOUNDS}"
+    root, _ = stored
+    use_reports(monkeypatch, root)
+    again = report_mod.build(tmp_path / "again.pdf", verbose=False)
+    from pypdf import PdfReader
+    assert [pg.extract_text() for pg in PdfReader(again).pages] == pages, "same inputs, different text"
+
+
+def test_missing_paper_run_exits_2_names_it_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    from study import cli
+    use_reports(monkeypatch, tmp_path)
+    assert cli.main(["report"]) == 2
+    err = capsys.readouterr().err
+    assert "paper/metrics.json" in err and "paper/timeseries.csv" in err, err
+    assert "make reproduce" in err, err
+    assert not (tmp_path / "report.pdf").exists(), "no PDF may be written from missing inputs"
+    assert not list(tmp_path.glob("*.tmp")), "no temporary file left behind"
+
+
+def test_unreadable_metrics_is_reported_as_missing(tmp_path, monkeypatch):
+    use_reports(monkeypatch, tmp_path)
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "paper" / "metrics.json").write_text("{not json")
+    (tmp_path / "paper" / "timeseries.csv").write_text("t\n0\n")
+    with pytest.raises(report_mod.ReportInputError) as e:
+        report_mod.build(verbose=False)
+    text = str(e.value)
+    assert "metrics.json (unreadable" in text and "timeseries.csv (unreadable" in text, text
+
+
+def test_model_counts_give_34_dof_for_four_vehicles(params):
+    c = report_mod.model_counts(params, 4)
+    # tests/test_model.py checks 34 on the assembled Exudyn system (ComputeSystemDegreeOfFreedom)
+    assert c["dof"] == 34 and c["dof_check"] == 34, c
+    assert c["bodies"] == 33 and c["coordinates"] == 231 and c["constraints"] == 197, c
+
+
+def test_solver_description_matches_the_settings_the_model_uses(params):
+    import exudyn as exu
+    from mbs_models.system import Model
+    stub = types.SimpleNamespace(parameters=params, step=0.0)
+    s = Model.simulation_settings(stub, 1.0)
+    assert s.linearSolver.solverType == exu.LinearSolverType.EigenSparse
+    assert "EigenSparse" in report_mod.SOLVER["linear_solver"]
+    assert s.timeIntegration.newton.useModifiedNewton is True
+    assert "modified Newton" in report_mod.SOLVER["newton"]
+    assert s.timeIntegration.generalizedAlpha.spectralRadius == pytest.approx(params.simulation.spectral_radius)
+    assert stub.step == params.simulation.step
+
+
+def test_table4_rates_and_functions_come_from_the_package(params):
+    rows = report_mod.table4_rows(params)
+    assert [r[0] for r in rows] == ["I", "II", "III", "IV"]
+    # the rates are read from the tables, not typed: the control period and the exchange period
+    assert f"dt = {params.control.dt:g} s" in rows[0][5] and "exchange_period" in rows[0][5]
+    assert "usbl_period" in rows[1][5] and "gd_period" in rows[1][5]
+
+
+def test_study_findings_name_most_and_least_influential_factor():
+    ind = [{"metric": "m", "factor": "a", "statistic": "ST", "value": "0.1"},
+           {"metric": "m", "factor": "b", "statistic": "ST", "value": "0.7"},
+           {"metric": "m", "factor": "c", "statistic": "ST", "value": "nan"},
+           {"metric": "m", "factor": "a", "statistic": "S1", "value": "0.9"}]
+    (s,) = report_mod.study_findings(ind)
+    assert s == "For m, b is the most influential factor (ST = 0.7) and a the least (ST = 0.1)."
+    assert np.isnan(float(ind[2]["value"]))
