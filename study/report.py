@@ -377,7 +377,8 @@ def table4_rows(parameters) -> list[list[str]]:
         for name in r["computed_in"].split():
             _resolve_dotted(name)
         rows.append([r["number"], r["vector"], r["potentials"], r["equation"], r["sensors"],
-                     _rate_text(r["rates"], parameters), "\n".join(r["computed_in"].split())])
+                     _rate_text(r["rates"], parameters),
+                     "\n".join(re.sub(r"^study\.", "", n) for n in r["computed_in"].split())])
     return rows
 
 
@@ -434,6 +435,12 @@ def schematic_figure(df, sc, p):
     return fig
 
 
+def _plain(text: str) -> str:
+    """A matplotlib title as plain text: mathtext markers removed, first letter capitalised."""
+    text = re.sub(r"[${}\\]", "", text)
+    return text[:1].upper() + text[1:]
+
+
 def _figure_sentence(number: int, metrics: dict) -> str:
     def v(key):
         return metrics.get(key, {}).get("value")
@@ -465,7 +472,7 @@ def draw_paper_figures(data: ReportData, folder: Path) -> list[dict]:
     for make in makers:
         res = make()
         title = res.title
-        title = re.sub(r"^Fig\.\s*\d+\s*:\s*", "", title).strip()
+        title = _plain(re.sub(r"^Fig\.\s*\d+\s*:\s*", "", title).strip())
         st = res.figure._suptitle                       # the caption carries the title in the report
         if st is not None:
             st.set_visible(False)
@@ -676,6 +683,7 @@ class _Doc:
 
 
 def _render_toc(pdf, outline):
+    pdf.set_x(pdf.l_margin)
     pdf.set_font("dejavu", "B", 15)
     pdf.cell(0, 10, "Contents", new_x="LMARGIN", new_y="NEXT")
     pdf.ln(2)
@@ -814,7 +822,7 @@ def _paper_tables(doc: _Doc, data: ReportData):
         if number == 4:
             rows = table4_rows(data.parameters)
             doc.table(caption, ["N", "distance vector", "potentials", "equation", "sensors", "rate",
-                                "computed in"], rows, (7, 26, 18, 37, 27, 25, 30), size=6.5,
+                                "computed in (study.)"], rows, (7, 24, 16, 36, 26, 24, 37), size=6.5,
                       bookmark=f"Table {number}: {title}")
             continue
         rows = read_csv_table(paths.PARAMS_DIR / fname)
@@ -890,7 +898,7 @@ def _scenario_section(doc: _Doc, data: ReportData, figdir: Path):
     tr = sc.trajectory
     rows = [["duration", f"{sc.duration:g} s"], ["seed", str(sc.seed)],
             ["estimation, noise", f"{sc.estimation}, {sc.noise}"],
-            ["object start", f"{np.array2string(np.asarray(sc.object_position), separator=', ')} m, yaw "
+            ["object start", f"{[float(x) for x in sc.object_position]} m, yaw "
                              f"{sc.object_yaw:g} rad"],
             ["desired path G_d", f"from {list(map(float, tr.start))} to {list(map(float, tr.end))} m at "
                                  f"{tr.speed:g} m/s from t = {tr.t_start:g} s"],
@@ -903,7 +911,7 @@ def _scenario_section(doc: _Doc, data: ReportData, figdir: Path):
              "embedded as vector graphics; the figure numbers are the paper's.")
     for f in draw_paper_figures(data, figdir):
         n = f["number"]
-        doc.figure(f["path"], f"Fig. {n}. {f['title']}. {f['sentence']}", bookmark=f"Fig. {n}", max_height=215)
+        doc.figure(f["path"], f"Fig. {n}. {f['title']}. {f['sentence']}", bookmark=f"Fig. {n}", max_height=185)
 
 
 def _claims_section(doc: _Doc, data: ReportData) -> list:
@@ -993,7 +1001,7 @@ def _studies_section(doc: _Doc, data: ReportData):
             if f.get("path") is None:
                 doc.para(f"Figure {f.get('stem')} is listed in figures.json but not stored.")
                 continue
-            doc.figure(f["path"], f"Fig. {s.name}-{k}. {f.get('caption', '')}", max_height=110)
+            doc.figure(f["path"], f"Fig. {s.name}-{k}. {f.get('caption', '')}", max_width=130, max_height=110)
         stats = sorted({r.get("statistic") for r in s.indices if r.get("statistic")})
         keyed = {}
         for r in s.indices:
@@ -1035,21 +1043,19 @@ def _limitations(doc: _Doc, data: ReportData, assumed: list, claim_rows: list):
              f"package's own parameter tables are marked 'assumed' (each with its reason in the section "
              f"'Assumed and sourced values'). By table:")
     body = [[f, f"{a} of {n}", ", ".join(s)] for f, n, a, s in assumed if a]
-    doc.table(None, ["table", "assumed", "symbols"], body, (40, 18, 112), size=7)
+    doc.table("Assumed rows by table", ["table", "assumed", "symbols"], body, (40, 18, 112), size=7)
     readings = []
     for number, (fname, _) in PAPER_TABLES.items():
         if number == 4:
             continue
         for r in read_csv_table(paths.PARAMS_DIR / fname):
             note = r["note"].lower()
-            if "assumed" in note or "approximate" in note or "printed as" in note:
+            if "assumed" in note or "approximate" in note or ("printed" in note and '"' in note):
                 readings.append([f"Table {number}", r["symbol"], r["value"] + " " + r["unit"], r["note"]])
     if readings:
-        doc.para("Values of the paper's own tables that had to be read (approximate, printed differently, or with "
-                 "a unit assumed):")
-        doc.table(None, ["table", "symbol", "value", "reading"], readings, (18, 22, 22, 108), size=7)
-    doc.para("Not modelled:")
-    doc.table(None, ["item", "what the package does", "where"], [list(x) for x in NOT_MODELLED], (30, 100, 40),
+        doc.table("Values of the paper's own tables that had to be read (approximate, printed differently, or "
+                  "with a unit assumed)", ["table", "symbol", "value", "reading"], readings, (18, 22, 22, 108), size=7)
+    doc.table("Not modelled", ["item", "what the package does", "where"], [list(x) for x in NOT_MODELLED], (30, 100, 40),
               size=7.5)
     bad = [r for r in claim_rows if r.passed is not True]
     if bad:
@@ -1082,7 +1088,6 @@ def build(out: Path | None = None, verbose: bool = True) -> Path:
     with tempfile.TemporaryDirectory(prefix="iauv-report-") as tmp:
         figdir = Path(tmp)
         _title_page(doc, data, date, data.parameters.digest())
-        doc.pdf.add_page()
         doc.pdf.insert_toc_placeholder(_render_toc, pages=1, allow_extra_pages=True)
         _model_section(doc, data, figdir)
         _paper_tables(doc, data)
