@@ -330,7 +330,9 @@ def _fmt(x, digits: int = 3) -> str:
         return str(x)
     if x == 0:
         return "0"
-    if 1e-3 <= abs(x) < 1e5:
+    if 1e3 <= abs(x) < 1e7:
+        return f"{x:.0f}"
+    if 1e-3 <= abs(x) < 1e3:
         return f"{x:.{digits}g}"
     return f"{x:.2e}"
 
@@ -697,8 +699,8 @@ def _render_toc(pdf, outline):
         pdf.set_x(pdf.l_margin + indent)
         w = pdf.epw - indent - 14
         name = s.name if pdf.get_string_width(s.name) < w - 4 else s.name[:90] + "…"
-        pdf.cell(w, 5.6, name, link=link)
-        pdf.cell(14, 5.6, str(s.page_number), align="R", link=link, new_x="LMARGIN", new_y="NEXT")
+        pdf.cell(w, 5.2, name, link=link)
+        pdf.cell(14, 5.2, str(s.page_number), align="R", link=link, new_x="LMARGIN", new_y="NEXT")
         if s.level == 0:
             pdf.ln(0.8)
 
@@ -777,7 +779,7 @@ def _model_section(doc: _Doc, data: ReportData, figdir: Path):
     p = data.parameters
     n = n_vehicles(data.timeseries)
     c = model_counts(p, n)
-    doc.heading("The model", new_page=True)
+    doc.heading("The model")
     doc.para(f"The swarm has {n} I-AUVs. Each is a rigid vehicle ({int(p.vehicle.dof)} DOF, hull "
              f"{p.vehicle.length:g} x {p.vehicle.breadth:g} x {p.vehicle.height:g} m, Table 5) carrying a "
              f"{c['links'] // n}-link arm (Tables 6-7) whose end-effector is welded to the shared object (Table 8). "
@@ -885,7 +887,7 @@ def _assumed_tables(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
             src = re.sub(r"^assumed:\s*", "", r["source"].strip()) if st == "assumed" else r["source"]
             body.append([r["symbol"], r["value"], r["unit"], st, src])
         doc.table(f"params/{path.name}: {len(assumed)} of {len(rows)} rows assumed",
-                  ["symbol", "value", "unit", "status", "source or reason"], body, (27, 15, 16, 17, 95), size=7,
+                  ["symbol", "value", "unit", "status", "source or reason"], body, (31, 15, 16, 17, 91), size=7,
                   bookmark=path.name)
         summary.append((path.name, len(rows), len(assumed), assumed))
     return summary
@@ -920,7 +922,7 @@ def _claims_section(doc: _Doc, data: ReportData) -> list:
     n_pass = sum(r.passed is True for r in rows)
     doc.para(f"Each row compares a metric of reports/paper/metrics.json with its threshold, by the code of "
              f"study/claims.py that tests/test_paper.py also asserts. {n_pass} of {len(rows)} rows pass.")
-    body = [[r.claim, r.metric, f"{_fmt(r.value, 4)} {r.unit}" if r.value is not None else "not stored",
+    body = [[r.claim, r.metric, claim_value_text(r) if r.value is not None else "not stored",
              f"{r.comparison} {_fmt(r.threshold, 4)}" if r.threshold is not None else "-", r.status] for r in rows]
     doc.table("Claims, metrics and thresholds", ["claim", "metric", "value", "threshold", "result"], body,
               (52, 56, 24, 22, 16), size=7.2, bookmark="Claims table")
@@ -934,6 +936,12 @@ def _claims_section(doc: _Doc, data: ReportData) -> list:
     doc.heading("Why these thresholds", level=1)
     doc.para("\n".join(lines), size=8)
     return rows
+
+
+def claim_value_text(row) -> str:
+    """The value cell of a claims-table row: number and unit (no unit for dimensionless ratios)."""
+    unit = "" if row.unit == "1" else f" {row.unit}"
+    return f"{_fmt(row.value, 4)}{unit}"
 
 
 def _main_statistic(indices: list[dict]) -> str | None:
@@ -1088,6 +1096,7 @@ def build(out: Path | None = None, verbose: bool = True) -> Path:
     with tempfile.TemporaryDirectory(prefix="iauv-report-") as tmp:
         figdir = Path(tmp)
         _title_page(doc, data, date, data.parameters.digest())
+        doc.pdf.add_page()                        # the placeholder breaks to a new page after the contents
         doc.pdf.insert_toc_placeholder(_render_toc, pages=1, allow_extra_pages=True)
         _model_section(doc, data, figdir)
         _paper_tables(doc, data)

@@ -147,7 +147,7 @@ def test_claims_table_has_every_claim_with_a_value(built, params):
     for r in rows:
         assert r.value is not None, f"claim '{r.claim}' has no value on the stored run"
         assert _flat(r.claim) in text, f"claim '{r.claim}' not in the report"
-        cell = f"{report_mod._fmt(r.value, 4)} {r.unit}"
+        cell = report_mod.claim_value_text(r)
         assert cell in text, f"value '{cell}' of claim '{r.claim}' not in the report"
     assert "not stored" not in text
 
