@@ -637,7 +637,7 @@ class _Doc:
               bookmark: str | None = None, level: int = 1, align=None):
         from fpdf.fonts import FontFace
         pdf = self.pdf
-        if pdf.will_page_break(28):
+        if pdf.will_page_break(40):               # keep the caption with the heading row and a few rows
             pdf.add_page()
         if bookmark:
             pdf.start_section(bookmark, level=level)
@@ -719,7 +719,7 @@ def _parse_date(text: str) -> _dt.datetime | None:
 def _title_page(doc: _Doc, data: ReportData, date: str, current_digest: str):
     pdf = doc.pdf
     pdf.add_page()
-    pdf.start_section("Title page and provenance", level=0)
+    pdf.start_section("Provenance", level=0)
     pdf.ln(18)
     pdf.set_font("dejavu", "B", 20)
     pdf.multi_cell(0, 10, "Cooperative transport by four I-AUVs", align="C", new_x="LMARGIN", new_y="NEXT")
@@ -1063,7 +1063,7 @@ def _limitations(doc: _Doc, data: ReportData, assumed: list, claim_rows: list):
     if readings:
         doc.table("Values of the paper's own tables that had to be read (approximate, printed differently, or "
                   "with a unit assumed)", ["table", "symbol", "value", "reading"], readings, (18, 22, 22, 108), size=7)
-    doc.table("Not modelled", ["item", "what the package does", "where"], [list(x) for x in NOT_MODELLED], (30, 100, 40),
+    doc.table("Not modelled", ["item", "what the package does", "where"], [list(x) for x in NOT_MODELLED], (28, 95, 47),
               size=7.5)
     bad = [r for r in claim_rows if r.passed is not True]
     if bad:

@@ -108,7 +108,7 @@ def test_report_has_sections_tables_and_figure_captions(built):
     pdf, reader, pages, metrics = built
     assert pdf.name == "report.pdf" and pdf.is_file()
     text = _flat("\n".join(pages))
-    for title in ("Title page and provenance", "Contents", "The model", "Tables 1-8 of the paper",
+    for title in ("Provenance of the paper run", "Contents", "The model", "Tables 1-8 of the paper",
                   "Assumed and sourced values", "The scenario and the reproduced figures", "The claims of sec. 4.1",
                   "Studies", "Limitations"):
         assert title in text, f"section '{title}' missing from the report text"
@@ -136,6 +136,24 @@ def test_report_has_sections_tables_and_figure_captions(built):
                 titles.append(it.title)
     walk(reader.outline)
     assert any(t.startswith("Table 4:") for t in titles) and "Fig. 28" in titles, titles
+
+
+@pytest.mark.slow
+def test_bookmarks_and_contents_point_at_their_pages_and_tables_repeat_headings(built):
+    pdf, reader, pages, metrics = built
+    top = [it for it in reader.outline if not isinstance(it, list)]
+    assert len(top) >= 8, [it.title for it in top]
+    contents = _flat(next(pg for pg in pages if "Contents" in pg))
+    for it in top:
+        k = reader.get_destination_page_number(it)
+        # a numbered section title is on the page its bookmark points at ...
+        assert _flat(it.title) in _flat(pages[k]), f"bookmark '{it.title}' points at page {k + 1}"
+        # ... and the contents list it with that page number
+        assert f"{_flat(it.title)} {k + 1}" in contents, f"contents entry of '{it.title}' lacks page {k + 1}"
+    # a table continued on the next page repeats its heading row (thrusters.csv has 64 rows)
+    heading = "symbol value unit status source or reason"
+    continued = [k for k, pg in enumerate(pages) if _flat(pg).split("I-AUVs", 1)[-1].strip().startswith(heading)]
+    assert continued, "no page starts with a repeated table heading"
 
 
 @pytest.mark.slow
