@@ -673,6 +673,9 @@ class _Doc:
             w = h * w_pt / h_pt
         pdf.set_font("dejavu", "I", 8.5)
         cap_h = 5 * (1 + len(caption) // 105) + 4
+        avail = pdf.page_break_trigger - pdf.get_y() - cap_h
+        if h > avail >= 0.6 * h:                  # shrink a little rather than leave most of a page empty
+            w, h = w * avail / h, avail
         if pdf.will_page_break(h + cap_h):
             pdf.add_page()
         if bookmark:
@@ -833,7 +836,7 @@ def _paper_tables(doc: _Doc, data: ReportData):
             continue
         body = [[r["symbol"], r["value"], r["unit"], r["note"] + ("" if r["source"].startswith(f"paper Table {number}")
                                                                    else f" [source: {r['source']}]")] for r in rows]
-        doc.table(caption, ["parameter", "value", "unit", "meaning and reading"], body, (22, 16, 18, 114), size=8,
+        doc.table(caption, ["parameter", "value", "unit", "meaning and reading"], body, (27, 16, 18, 109), size=8,
                   bookmark=f"Table {number}: {title}")
 
 
