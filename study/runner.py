@@ -130,6 +130,26 @@ def _health(truth: dict, row: dict) -> str | None:
     return None
 
 
+def control_instant(mbs, state: dict, dt: float) -> float | None:
+    """The time of the solver state if a control instant is due, else None (advances ``state``).
+
+    Exudyn 1.13.6 calls the pre-step function with ``t = t_start + h`` while the state it exposes
+    is still the state at ``t_start``. Sampling the truth and stamping the agents' actions with
+    that ``t`` would label everything one solver step late, so the instant is the state's own
+    time, the start of the step: ``mbs.systemData.GetTime(ConfigurationType.StartOfStep)``
+    (measured with 1.13.6: inside the pre-step function ``GetTime()`` of the current
+    configuration already returns ``t_start + h`` as well). The commands computed there act from
+    that instant on (zero-order hold). ``state`` holds ``'k'`` (control instants done) and
+    ``'next'`` (time of the next one, ``k * dt``).
+    """
+    t = float(mbs.systemData.GetTime(exu.ConfigurationType.StartOfStep))
+    if t + 1e-9 < state["next"]:
+        return None
+    state["k"] += 1
+    state["next"] = state["k"] * dt
+    return t
+
+
 def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float | None = None,
                  progress: bool = False, raise_on_failure: bool = False) -> RunResult:
     """Run a named scenario (or a :class:`Scenario`) and return its stored results.
@@ -156,18 +176,17 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
     state = {"next": 0.0, "k": 0, "failure": None, "h": p.simulation.step, "t_print": 0.0}
     wall0 = time.perf_counter()
 
-    def hook(mbs, t):
-        if t + 1e-9 >= state["next"]:
+    def hook(mbs, _t_solver):
+        t = control_instant(mbs, state, dt)           # the state's own time, not Exudyn's t_start + h
+        if t is not None:
             truth = world.read_truth()
             world.control_step(t, truth)
-            if state["k"] == 0:                       # start in equilibrium: thrusters already at their command
+            if state["k"] == 1:                       # start in equilibrium: thrusters already at their command
                 for dyn, cmd in zip(world.thrusters, world.commands):
                     dyn.reset(cmd)
             row = _row(world, t, truth)
             rec.append(row)
             cause = _health(truth, row)
-            state["k"] += 1
-            state["next"] = state["k"] * dt
             if cause is not None:
                 state["failure"] = f"diverged at t = {t:.2f} s: {cause}"
                 # a pre-step function returning False does not stop Exudyn; an exception does
