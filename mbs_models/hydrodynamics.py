@@ -11,19 +11,43 @@ nodes. Per body it contributes, in the body's generalized coordinates
   ``nu = [A^T v + omega x r_h ; omega]`` at the hydrodynamic centre ``r_h`` (``omega = G ep_t``);
 * a damping matrix ``L^T D(nu_r) L`` with ``D = D_lin + D_quad |nu_r|`` (eq. 27, last term);
 * a force vector ``L^T f`` with the remaining, explicit, terms
-  ``f = M_A11 (omega x v_r) - C_A(nu_r) nu_r + D nu_c``.
+  ``f = [M_A11 (omega x v_rn) ; 0] - C_A(nu_r) nu_r + D nu_c``.
 
-The first term of ``f`` appears because ``M_A`` acts on the body-frame derivative of the
-relative twist, ``d(nu_r)/dt = L q_tt - [omega x v_r ; 0]``, while Exudyn integrates
-``q_tt``; ``nu_c = [A^T v_c ; 0]`` is the water current (constant in the world frame), so
+Here ``v_rn = A^T (v - v_c) = v_r - omega x r_h`` is the velocity of the *node* (the body's
+reference point) relative to the water, in the body frame, and ``v_r`` the linear part of
+``nu_r``, the relative velocity at the hydrodynamic centre. The first term of ``f`` appears
+because ``M_A`` acts on the body-frame derivative of the relative twist,
+``d(nu_r)/dt = L q_tt - [omega x v_rn ; 0]`` (the derivative of ``A^T (v - v_c)`` for a current
+constant in the world frame, plus ``omega_dot x r_h``, which ``L q_tt`` already holds), while
+Exudyn integrates ``q_tt``; ``nu_c = [A^T v_c ; 0]`` is the water current, so
 ``-D (nu - nu_c) = -D L q_t + D nu_c``.
 
-Reading of eq. 27 and 31: the paper writes the rigid-body terms with the current separately
-(``C_RB(nu) nu_c + ...``). For a current that is constant in the world frame this equals
-keeping the rigid-body dynamics in absolute velocity (Exudyn's own rigid-body equations) and
-writing added mass, its Coriolis-centripetal terms and damping in the relative velocity
-``nu_r = nu - nu_c`` (Fossen 2011, sec. 10.3, irrotational constant current); that is what
-is implemented.
+Reading of eq. 27 and 31
+------------------------
+What is implemented is Fossen's relative-velocity form (Fossen 2011, sec. 10.3, irrotational
+current constant in the world frame): the rigid-body dynamics in the absolute velocity (Exudyn's
+own rigid-body equations), and added mass, its Coriolis-centripetal terms and the damping in the
+relative velocity ``nu_r = nu - nu_c``:
+
+    tau_H = - M_A d(nu_r)/dt - C_A(nu_r) nu_r - D(nu_r) nu_r.
+
+The paper's eq. 27 (vehicle) and eq. 31 (links) are not this form when there is a current.
+Both damp the *absolute* velocity, ``- D(nu) nu``; eq. 27 writes the Coriolis-centripetal
+added-mass term as ``- C_A(nu) nu_r`` and eq. 31 as ``- C_A(nu) nu``, and both add rigid-body
+terms in the current, ``C_RB(nu) nu_c + C_RB(nu_c) nu_r + C_RB(nu_c) nu_c``. The implemented
+damping differs from theirs by exactly
+
+    [- D(nu_r) nu_r] - [- D(nu) nu] = D(nu) nu - D(nu_r) nu_r,
+
+and the Coriolis-centripetal term by ``C_A(nu) nu_r - C_A(nu_r) nu_r`` (eq. 27) or
+``C_A(nu) nu - C_A(nu_r) nu_r`` (eq. 31). All of these vanish for ``nu_c = 0`` and only then.
+With a current, eq. 31 puts no drag on a body at rest in the world frame (``nu = 0``) however
+fast the water flows past it, and drags a body that drifts with the water (``nu = nu_c``) by
+``- D(nu_c) nu_c``; the relative form does the opposite: drag ``D(nu_c) nu_c`` along the current
+on the body at rest, none on the drifting body. The relative form is the physically meaningful
+reading (drag depends on the motion through the water), and it is what the code does;
+``tests/test_hydro_current.py`` checks it against an independent integration with a current.
+In still water (the paper scenario) the two forms coincide.
 
 Matrices and force are refreshed once per solver step by :meth:`HydroLoads.update` (called
 from the model's pre-step hook) at the state predicted for the end of the step: rotation and
