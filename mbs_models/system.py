@@ -34,9 +34,10 @@ from exudyn.itemInterface import (
     LoadForceVector, LoadTorqueVector, NodeGenericData, MarkerBodyPosition, MarkerBodyRigid, ObjectConnectorTorsionalSpringDamper,
     ObjectJointGeneric, ObjectJointRevoluteZ, VObjectConnectorTorsionalSpringDamper, VObjectJointGeneric,
     VObjectJointRevoluteZ)
-from exudyn.utilities import InertiaCuboid, InertiaCylinder
+from exudyn.utilities import InertiaCuboid, InertiaCylinder, RigidBodyInertia
 
 from mbs_models import arm as arm_kin
+from mbs_models.trim import VehicleTrim, trim_vehicle
 from mbs_models.rotations import rot_x, rot_y, rot_z, rotation_to_rpy, rpy_to_rotation  # noqa: F401 (re-exported)
 from mbs_models.hydro_coefficients import HydroCoefficients, box_coefficients, cylinder_coefficients
 from mbs_models.hydrodynamics import HydroLoads
@@ -110,6 +111,7 @@ class Model:
     T_world_object0: np.ndarray
     joint_servo_gains: tuple
     volumes: dict              #: displaced volumes, :func:`displaced_volumes`
+    trims: list | None = None  #: :class:`mbs_models.trim.VehicleTrim` per vehicle (None: untrimmed)
     prestep_callbacks: list = field(default_factory=list)
     step: float = 0.0          #: solver step of the last :meth:`simulation_settings` (mid-step fluid-load prediction)
 
@@ -312,6 +314,31 @@ def displaced_volumes(parameters) -> dict:
     return {"vehicle": float(vehicle), "links": links, "object": float(p.object_mass.volume)}
 
 
+def link_centres_in_vehicle(parameters, dh, q, base_in_vehicle) -> np.ndarray:
+    """(7,3) centres of the link cylinders (CoG = CoB) in the vehicle frame at joint vector ``q``."""
+    _, centres = link_geometry(parameters, dh)
+    Ts = arm_kin.link_transforms(np.asarray(q, float), dh)
+    out = np.empty((7, 3))
+    for i in range(7):
+        T = base_in_vehicle @ Ts[i]                     # Rz(theta_i) leaves the link axis (z) unchanged
+        out[i] = T[:3, 3] + T[:3, 2] * centres[i]
+    return out
+
+
+def vehicle_trim(parameters, q, dh=None, base_in_vehicle=None) -> VehicleTrim:
+    """Foam and lead of an I-AUV for its arm at joint vector ``q`` (:mod:`mbs_models.trim`)."""
+    p = parameters
+    dh = arm_kin.DHTable.from_parameters(p) if dh is None else dh
+    if base_in_vehicle is None:
+        base_in_vehicle = homogeneous(rpy_to_rotation(p.arm_mounting.base_rpy), p.arm_mounting.base_position)
+    lengths, _ = link_geometry(p, dh)
+    return trim_vehicle(
+        p.trim, mass=p.vehicle.mass, sides=(p.vehicle.length, p.vehicle.breadth, p.vehicle.height),
+        r_G0=p.vehicle_mass.r_G, r_B0=p.vehicle_mass.r_B, trim_ratio=p.vehicle_mass.trim_ratio,
+        link_positions=link_centres_in_vehicle(p, dh, q, base_in_vehicle), link_mass=p.arm.m_l,
+        link_volumes=np.pi * (p.arm.d_l / 2.0) ** 2 * lengths, rho=p.environment.rho_w, g=p.environment.g)
+
+
 def add_arm(mbs, parameters, dh, q, T_world_base, base_marker, gravity, servo_gains,
             add_buoyancy=None, add_hydro=None) -> ArmItems:
     """Add the 7 links of one arm at joint vector ``q`` on ``base_marker`` (pose ``T_world_base``).
@@ -454,7 +481,8 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
 
 
 def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hydrostatics: bool = True,
-                 object_position=(0.0, 0.0, 0.0), object_yaw: float = 0.0) -> Model:
+                 object_position=(0.0, 0.0, 0.0), object_yaw: float = 0.0, trim: bool = True,
+                 grasp: bool = True) -> Model:
     """Build and assemble the Exudyn model of ``n_vehicles`` I-AUVs carrying the object.
 
     Parameters
@@ -469,6 +497,13 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
         False turns weight and buoyancy off (free-floating physics tests).
     object_position : (3,) world position of the object centre [m] (NED).
     object_yaw : float, object heading [rad].
+    trim : bool
+        True (default): each I-AUV carries the foam and lead derived for its grasp configuration
+        (:func:`vehicle_trim`, ``params/trim.csv``); False: the bare hull of
+        ``params/vehicle_mass_properties.csv`` (for comparisons).
+    grasp : bool
+        False leaves the object out and the end-effectors free: released I-AUVs, each in its
+        grasp configuration (trim tests).
 
     Returns
     -------
@@ -522,42 +557,53 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
         return mbs.AddLoad(LoadForceVector(markerNumber=mk, loadVector=[0.0, 0.0, -rho * g * volume], bodyFixed=False))
 
     # -- object -----------------------------------------------------------------------
-    ob = p.object
-    obj_dict = mbs.CreateRigidBody(
-        inertia=InertiaCuboid(p.object_mass.mass / (ob.length * ob.breadth * ob.height), [ob.length, ob.breadth, ob.height]),
-        referencePosition=list(T_wo[:3, 3]), referenceRotationMatrix=T_wo[:3, :3], gravity=gravity,
-        nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
-    obj_node, obj_body = obj_dict["nodeNumber"], obj_dict["bodyNumber"]
-    add_buoyancy(obj_body, [0, 0, 0], p.object_mass.volume)
-    add_hydro(obj_node, coeffs["object"], [0, 0, 0], ("object", 0))
+    obj_node = obj_body = None
+    if grasp:
+        ob = p.object
+        obj_dict = mbs.CreateRigidBody(
+            inertia=InertiaCuboid(p.object_mass.mass / (ob.length * ob.breadth * ob.height), [ob.length, ob.breadth, ob.height]),
+            referencePosition=list(T_wo[:3, 3]), referenceRotationMatrix=T_wo[:3, :3], gravity=gravity,
+            nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
+        obj_node, obj_body = obj_dict["nodeNumber"], obj_dict["bodyNumber"]
+        add_buoyancy(obj_body, [0, 0, 0], p.object_mass.volume)
+        add_hydro(obj_node, coeffs["object"], [0, 0, 0], ("object", 0))
 
     vehicles, arms, welds = [], [], []
-    r_G = np.asarray(p.vehicle_mass.r_G, float)
-    r_B = np.asarray(p.vehicle_mass.r_B, float)
+    r_G0 = np.asarray(p.vehicle_mass.r_G, float)
+    r_B0 = np.asarray(p.vehicle_mass.r_B, float)          # bare hull: its centre of buoyancy is the hydrodynamic centre
+    trims = [vehicle_trim(p, sol.q, dh, base_in_vehicle) for sol in solutions] if trim else None
     for k, sol in enumerate(solutions):
         T_wv = sol.T_world_vehicle
         Rv = T_wv[:3, :3]
+        if trims is None:
+            r_G, r_B, vol_k = r_G0, r_B0, vehicle_volume
+            inertia_k = InertiaCuboid(p.vehicle.mass / (p.vehicle.length * p.vehicle.breadth * p.vehicle.height),
+                                      [p.vehicle.length, p.vehicle.breadth, p.vehicle.height])
+        else:
+            tr = trims[k]
+            r_G, r_B, vol_k = tr.r_G, tr.r_B, tr.volume
+            inertia_k = RigidBodyInertia(mass=tr.mass, inertiaTensor=tr.inertia)
         vd = mbs.CreateRigidBody(
-            inertia=InertiaCuboid(p.vehicle.mass / (p.vehicle.length * p.vehicle.breadth * p.vehicle.height),
-                                  [p.vehicle.length, p.vehicle.breadth, p.vehicle.height]),
+            inertia=inertia_k,
             referencePosition=list(T_wv[:3, 3] + Rv @ r_G), referenceRotationMatrix=Rv, gravity=gravity,
             nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
         vnode, vbody = vd["nodeNumber"], vd["bodyNumber"]
         frame_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=vbody, localPosition=list(-r_G)))
         f_load = mbs.AddLoad(LoadForceVector(markerNumber=frame_marker, loadVector=[0.0, 0.0, 0.0], bodyFixed=True))
         t_load = mbs.AddLoad(LoadTorqueVector(markerNumber=frame_marker, loadVector=[0.0, 0.0, 0.0], bodyFixed=True))
-        add_buoyancy(vbody, r_B - r_G, vehicle_volume)
-        add_hydro(vnode, coeffs["vehicle"], r_B - r_G, ("vehicle", k))
+        add_buoyancy(vbody, r_B - r_G, vol_k)
+        add_hydro(vnode, coeffs["vehicle"], r_B0 - r_G, ("vehicle", k))
         vehicles.append(VehicleItems(vnode, vbody, frame_marker, f_load, t_load, r_G.copy()))
 
         base_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=vbody, localHT=homogeneous(
             base_in_vehicle[:3, :3], base_in_vehicle[:3, 3] - r_G)))
         arm_items = add_arm(mbs, p, dh, sol.q, T_wv @ base_in_vehicle, base_marker, gravity, (kp, kd),
                             add_buoyancy, lambda node, i, k=k: add_hydro(node, coeffs[f"link{i + 1}"], [0, 0, 0], ("link", k, i)))
-        grasp_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=obj_body, localHT=frames[k]))
-        welds.append(mbs.AddObject(ObjectJointGeneric(
-            markerNumbers=[arm_items.ee_marker, grasp_marker], constrainedAxes=[1, 1, 1, 1, 1, 1],
-            visualization=VObjectJointGeneric(show=False))))
+        if grasp:
+            grasp_marker = mbs.AddMarker(MarkerBodyRigid(bodyNumber=obj_body, localHT=frames[k]))
+            welds.append(mbs.AddObject(ObjectJointGeneric(
+                markerNumbers=[arm_items.ee_marker, grasp_marker], constrainedAxes=[1, 1, 1, 1, 1, 1],
+                visualization=VObjectJointGeneric(show=False))))
         arms.append(arm_items)
 
     hydro = None
@@ -573,7 +619,7 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
                   object_body=obj_body, grasp_joints=welds, hydro=hydro, hydro_bodies=hydro_names,
                   initial=solutions, dh=dh, base_in_vehicle=base_in_vehicle, T_world_object0=T_wo,
                   joint_servo_gains=(kp, kd),
-                  volumes=volumes)
+                  volumes=volumes, trims=trims)
     mbs.SetPreStepUserFunction(model._prestep)
     mbs.Assemble()
     if hydro is not None:

@@ -912,6 +912,8 @@ class Parameters:
         ``network.csv`` (sec. 2.2 message schedule, acoustic modem).
     control : study.controllers.ControlParameters
         ``control.csv`` (sec. 3.2 controllers, Delta t).
+    trim : mbs_models.trim.TrimParameters
+        ``trim.csv`` (where the working-pose trim foam and lead sit).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
     folder : pathlib.Path
@@ -941,6 +943,7 @@ class Parameters:
     sensors: Any
     network: Any
     control: Any
+    trim: Any
     hydro_overrides: tuple[HydroOverride, ...]
     folder: Path
     files: tuple[str, ...]
@@ -1393,6 +1396,7 @@ _EXTRA_TABLES = (
     ("sensors", "study.sensors", "SensorParameters"),
     ("network", "study.network", "NetworkParameters"),
     ("control", "study.controllers", "ControlParameters"),
+    ("trim", "mbs_models.trim", "TrimParameters"),
 )
 
 
