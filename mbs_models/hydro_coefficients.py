@@ -54,6 +54,10 @@ __all__ = [
     "stack_coefficients",
     "coriolis_added_mass",
     "damping_force",
+    "frame_members",
+    "frame_mass_volume",
+    "frame_inertia",
+    "frame_coefficients",
 ]
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -694,3 +698,138 @@ def damping_force(linear, quadratic, nu_r):
     d2 = _check_six(quadratic, "quadratic", fn)
     nu = _check_six(nu_r, "nu_r", fn)
     return -(d1 + d2 * np.abs(nu)) * nu
+
+
+# ---------------------------------------------------------------------------------------------
+# Open frame of circular members (object preset 'open frame')
+# ---------------------------------------------------------------------------------------------
+
+def frame_members(length, breadth, height, diameter):
+    """The 12 edge members of an open frame that fills a box envelope.
+
+    Each member is a circular tube of outer diameter ``diameter`` whose centre line runs along an
+    edge of the envelope inset by half a diameter, so the frame fits inside the envelope; the
+    members meet at the eight corner nodes (the overlap at the nodes is not subtracted).
+
+    Returns
+    -------
+    centres : ndarray (12,3), member mid-points in the body frame [m].
+    axes : ndarray (12,3), unit member axes.
+    lengths : ndarray (12,), centre-line lengths ``l - D`` (4 along x), ``b - D`` (4 along y),
+        ``h - D`` (4 along z) [m].
+    """
+    fn = "frame_members"
+    l, b, h = (_positive(v, n, fn) for v, n in ((length, "length"), (breadth, "breadth"), (height, "height")))
+    D = _positive(diameter, "diameter", fn)
+    if D >= min(l, b, h):
+        raise ValueError(f"{fn}: member diameter {D} m must be below the smallest envelope side {min(l, b, h)} m")
+    half = 0.5 * (np.array([l, b, h]) - D)
+    centres, axes, lengths = [], [], []
+    for ax in range(3):
+        o1, o2 = [k for k in range(3) if k != ax]
+        for s1 in (1.0, -1.0):
+            for s2 in (1.0, -1.0):
+                c = np.zeros(3)
+                c[o1], c[o2] = s1 * half[o1], s2 * half[o2]
+                e = np.zeros(3)
+                e[ax] = 1.0
+                centres.append(c)
+                axes.append(e)
+                lengths.append(2.0 * half[ax])
+    return np.array(centres), np.array(axes), np.array(lengths)
+
+
+def frame_mass_volume(length, breadth, height, diameter, wall, material_density):
+    """Mass [kg] and displaced volume [m^3] of the open frame of sealed tubes (:func:`frame_members`).
+
+    Mass: ``rho_m * pi/4 (D^2 - (D - 2 t)^2) * sum L``; displaced volume: ``pi/4 D^2 sum L`` (the
+    tubes are sealed, so they displace their outer volume; the water between the members is not
+    part of the body).
+    """
+    fn = "frame_mass_volume"
+    t = _positive(wall, "wall", fn)
+    D = _positive(diameter, "diameter", fn)
+    if 2.0 * t > D:
+        raise ValueError(f"{fn}: wall {t} m thicker than the tube radius {D / 2} m")
+    _, _, L = frame_members(length, breadth, height, D)
+    wall_area = np.pi / 4.0 * (D * D - (D - 2.0 * t) ** 2)
+    return float(_positive(material_density, "material_density", fn) * wall_area * L.sum()), float(np.pi / 4.0 * D * D * L.sum())
+
+
+def _member_strips(centres, axes, lengths, n):
+    """Gauss-Legendre points (M,n,3) and weights (M,n) along every member [m, m]."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    s = 0.5 * lengths[:, None] * x[None, :]
+    pts = centres[:, None, :] + s[:, :, None] * axes[:, None, :]
+    return pts, 0.5 * lengths[:, None] * w[None, :]
+
+
+def frame_inertia(length, breadth, height, diameter, wall, material_density):
+    """Rigid-body inertia (3,3) about the frame centre of the sealed-tube frame [kg m^2].
+
+    Each member is a thin line of mass per length ``mu`` (integrated exactly by Gauss points) plus
+    its tube section, ``mu (r_o^2 + r_i^2)/2`` about its own axis and half that across it.
+    """
+    D, t = float(diameter), float(wall)
+    c, e, L = frame_members(length, breadth, height, D)
+    mu = float(material_density) * np.pi / 4.0 * (D * D - (D - 2.0 * t) ** 2)
+    pts, w = _member_strips(c, e, L, 4)
+    r = pts.reshape(-1, 3)
+    ww = (mu * w).reshape(-1)
+    I = np.einsum("k,kij->ij", ww, np.einsum("ki,ki->k", r, r)[:, None, None] * np.eye(3) - r[:, :, None] * r[:, None, :])
+    ro2_ri2 = (D / 2) ** 2 + (D / 2 - t) ** 2
+    for ek, Lk in zip(e, L):
+        I += mu * Lk * ro2_ri2 * (0.25 * (np.eye(3) - np.outer(ek, ek)) + 0.5 * np.outer(ek, ek))
+    return I
+
+
+def frame_coefficients(length, breadth, height, diameter, rho, cd, ca, mass, rigid_inertia,
+                       linear_time_constant) -> HydroCoefficients:
+    """Hydrodynamic coefficients of an open frame of circular members (strip theory, no entrained water).
+
+    Every member is a 2-D circular section in cross-flow (independence principle): per unit length
+    the added mass ``m' = C_A rho pi D^2 / 4`` and the drag ``1/2 rho C_d D |u_n| u_n`` act on the
+    velocity component ``u_n`` normal to the member only ([DNV] App. A Table A-1, circular cylinder
+    C_A = 1; [DNV] App. B and sec. 4 for the cross-flow drag of slender members). Nothing moves
+    along a member's axis and no water between the members is entrained. For a body motion along
+    (or about) the unit axis ``e``, with ``P = I - a a^T`` the projection normal to a member of
+    axis ``a``, the diagonal terms are
+
+        m_A,e  = sum over members  int m' |P e|^2 ds,
+        I_A,e  = sum over members  int m' |P (e x r)|^2 ds,
+        d_q,e  = sum over members  int 1/2 rho C_d D |P e|^3 ds       (translation),
+        d_q,e  = sum over members  int 1/2 rho C_d D |P (e x r)|^3 ds (rotation),
+
+    integrated along each member by Gauss-Legendre points (exact for the added mass; 48 points for
+    the drag). For the symmetric frame of :func:`frame_members` the added-mass couplings vanish, so
+    the diagonal is the whole added-mass matrix; the closed forms are in ``tests``.
+    Linear damping: ``(m_rb + m_A) / linear_time_constant`` per axis, with ``m_rb`` the mass and
+    the diagonal of ``rigid_inertia``.
+    """
+    fn = "frame_coefficients"
+    rho = _positive(rho, "rho", fn)
+    D = _positive(diameter, "diameter", fn)
+    cd = _nonnegative(cd, "cd", fn)
+    ca = _nonnegative(ca, "ca", fn)
+    tau = _positive(linear_time_constant, "linear_time_constant", fn)
+    c, a, L = frame_members(length, breadth, height, D)
+    m_line = ca * rho * np.pi * D * D / 4.0
+    d_line = 0.5 * rho * cd * D
+    added, quad = np.zeros(6), np.zeros(6)
+    for n, store in ((4, "added"), (48, "drag")):
+        pts, w = _member_strips(c, a, L, n)
+        for k in range(3):
+            ek = np.eye(3)[k]
+            trans = ek[None, None, :] - (a @ ek)[:, None, None] * a[:, None, :]           # P e (M,1,3)
+            rot = np.cross(ek[None, None, :], pts)                                          # e x r (M,n,3)
+            rot = rot - np.einsum("mnj,mj->mn", rot, a)[:, :, None] * a[:, None, :]
+            nt = np.broadcast_to(np.linalg.norm(trans, axis=2), w.shape)
+            nr = np.linalg.norm(rot, axis=2)
+            if store == "added":
+                added[k] = m_line * np.sum(w * nt ** 2)
+                added[3 + k] = m_line * np.sum(w * nr ** 2)
+            else:
+                quad[k] = d_line * np.sum(w * nt ** 3)
+                quad[3 + k] = d_line * np.sum(w * nr ** 3)
+    rigid = np.concatenate([np.full(3, _positive(mass, "mass", fn)), np.diag(np.asarray(rigid_inertia, float))])
+    return HydroCoefficients(added, (rigid + added) / tau, quad)

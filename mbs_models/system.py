@@ -39,7 +39,8 @@ from exudyn.utilities import InertiaCuboid, InertiaCylinder, RigidBodyInertia
 from mbs_models import arm as arm_kin
 from mbs_models.trim import VehicleTrim, trim_vehicle
 from mbs_models.rotations import rot_x, rot_y, rot_z, rotation_to_rpy, rpy_to_rotation  # noqa: F401 (re-exported)
-from mbs_models.hydro_coefficients import HydroCoefficients, box_coefficients, cylinder_coefficients
+from mbs_models.hydro_coefficients import (HydroCoefficients, box_coefficients, cylinder_coefficients,
+                                          frame_coefficients, frame_inertia)
 from mbs_models.hydrodynamics import HydroLoads
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
@@ -222,6 +223,55 @@ def _servo_gains(parameters):
     return float(js.stiffness), float(js.damping)
 
 
+#: Sources of the object presets' coefficients (``params/object_mass_properties.csv``).
+OBJECT_PRESET_SOURCES = {
+    1: "closed box: mass = box_density_ratio * rho_w * envelope volume, uniform cuboid inertia; added mass of the "
+       "envelope from DNV-RP-H103 (2011) App. A Table A-2 (square prism / rectangular plate rows, sec. 4.6.2 "
+       "thickness factor); drag 1/2 rho Cd A on the envelope areas (DNV-RP-H103 App. B Table B-2, hydrodynamics.csv)",
+    2: "open frame: 12 sealed steel tubes on the envelope edges; mass and displaced volume of the members; strip "
+       "added mass C_A rho pi D^2/4 per length normal to each member (DNV-RP-H103 App. A Table A-1, C_A = 1) and "
+       "cross-flow drag 1/2 rho Cd D |u_n| u_n (DNV-RP-H103 App. B, sec. 4.6); no entrained water",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectModel:
+    """Mass properties and hydrodynamics of the carried object, from one construction preset."""
+    construction: int
+    name: str                  #: 'closed box' or 'open frame'
+    mass: float                #: mass in air [kg]
+    volume: float              #: displaced volume [m^3]
+    inertia: np.ndarray        #: (3,3) about the object centre, object frame [kg m^2]
+    coefficients: HydroCoefficients
+    source: str
+
+    def weight_in_water(self, rho_w: float, g: float) -> float:
+        """Weight minus buoyancy [N]."""
+        return (self.mass - rho_w * self.volume) * g
+
+
+def object_model(parameters) -> ObjectModel:
+    """The object of ``params/object_mass_properties.csv``: mass, volume, inertia, added mass, drag."""
+    p = parameters
+    om, ob, hd = p.object_mass, p.object, p.hydrodynamics
+    rho = p.environment.rho_w
+    sides = (ob.length, ob.breadth, ob.height)
+    if om.construction == 1:
+        inertia = np.array(InertiaCuboid(om.mass / np.prod(sides), list(sides)).Inertia())
+        coef = box_coefficients(*sides, rho, cd=(hd.object_Cd_x, hd.object_Cd_y, hd.object_Cd_z),
+                                cd_rot=hd.object_Cd_rot, mass=om.mass,
+                                linear_time_constant=hd.linear_damping_time_constant)
+    elif om.construction == 2:
+        inertia = frame_inertia(*sides, om.frame_member_diameter, om.frame_member_wall, om.frame_material_density)
+        coef = frame_coefficients(*sides, om.frame_member_diameter, rho, cd=om.frame_member_Cd,
+                                  ca=om.frame_member_CA, mass=om.mass, rigid_inertia=inertia,
+                                  linear_time_constant=hd.linear_damping_time_constant)
+    else:
+        raise ValueError(f"object_model: construction {om.construction!r} is not 1 (closed box) or 2 (open frame)")
+    return ObjectModel(om.construction, om.construction_name, float(om.mass), float(om.volume), inertia, coef,
+                       OBJECT_PRESET_SOURCES[om.construction])
+
+
 def hydro_coefficients_for_bodies(parameters, link_lengths) -> dict:
     """Hydrodynamic coefficients of the vehicle, each link and the object, with overrides applied.
 
@@ -235,11 +285,7 @@ def hydro_coefficients_for_bodies(parameters, link_lengths) -> dict:
             p.vehicle.length, p.vehicle.breadth, p.vehicle.height, rho,
             cd=(hd.vehicle_Cd_x, hd.vehicle_Cd_y, hd.vehicle_Cd_z), cd_rot=hd.vehicle_Cd_rot,
             mass=p.vehicle.mass, linear_time_constant=hd.linear_damping_time_constant),
-        "object": box_coefficients(
-            p.object.length, p.object.breadth, p.object.height, rho,
-            cd=(hd.object_Cd_x, hd.object_Cd_y, hd.object_Cd_z), cd_rot=hd.object_Cd_rot,
-            mass=p.object_mass.mass, linear_time_constant=hd.linear_damping_time_constant,
-            added_mass_factor=p.object_mass.added_mass_factor),
+        "object": object_model(p).coefficients,
     }
     for k, length in enumerate(link_lengths):
         out[f"link{k + 1}"] = cylinder_coefficients(
@@ -440,10 +486,10 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
         own_volume = displaced_volumes(p)["vehicle"]
         offset = np.asarray(p.vehicle_mass.r_B, float) - np.asarray(p.vehicle_mass.r_G, float)
     elif kind == "object":
-        sides = [p.object.length, p.object.breadth, p.object.height]
-        mass = p.object_mass.mass
-        inertia = InertiaCuboid(mass / np.prod(sides), sides)
-        own_volume = p.object_mass.volume
+        obj = object_model(p)
+        mass = obj.mass
+        inertia = RigidBodyInertia(mass=mass, inertiaTensor=obj.inertia)
+        own_volume = obj.volume
         offset = np.zeros(3)
     elif kind in [f"link{i}" for i in range(1, 8)]:
         i = int(kind[4:]) - 1
@@ -478,6 +524,49 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
     if hydro is not None:
         hydro.bind(mbs)
     return sb
+
+
+def grasp_configurations(parameters, n_vehicles: int = 4, T_world_object=None) -> list:
+    """Initial configuration (:class:`mbs_models.arm.GraspSolution`) of the first ``n_vehicles`` grasps."""
+    p = parameters
+    frames = grasp_frames(p)
+    dh = arm_kin.DHTable.from_parameters(p)
+    base_in_vehicle = homogeneous(rpy_to_rotation(p.arm_mounting.base_rpy), p.arm_mounting.base_position)
+    T_wo = np.eye(4) if T_world_object is None else np.asarray(T_world_object, float)
+    return [arm_kin.solve_grasp_configuration(
+        T_wo @ frames[k], base_in_vehicle, dh, p.vehicle_object.WS_min, p.vehicle_object.WS_max,
+        half_spaces=vehicle_half_spaces(p, T_wo, frames[k]), margin=p.initial.ws_margin)
+        for k in range(n_vehicles)]
+
+
+def fidelity_summary(parameters) -> list[str]:
+    """Lines for ``python -m study params``: the working-pose trim of each I-AUV and the object preset.
+
+    Solves the initial grasp configurations (inverse kinematics, some seconds) and derives the trim
+    of each I-AUV from them (:func:`vehicle_trim`).
+    """
+    from mbs_models.thrusters import max_pure_wrench
+    p = parameters
+    rho, g = p.environment.rho_w, p.environment.g
+    lines = ["working-pose trim (each I-AUV in its initial grasp configuration, vehicle level; params/trim.csv):"]
+    for k, sol in enumerate(grasp_configurations(p, len(p.grasps.position))):
+        tr = vehicle_trim(p, sol.q)
+        lines.append(
+            f"  I-AUV {k + 1}: foam {1e3 * tr.foam_volume.sum():6.2f} L, lead {tr.lead_mass.sum():5.2f} kg; residual trim moment "
+            f"roll {tr.residual_moment[0]:+.1e} pitch {tr.residual_moment[1]:+.1e} N m, free-trim angle "
+            f"{np.degrees(tr.free_trim_angle):.2e} deg (untrimmed: moment {tr.untrimmed_moment[0]:+.1f} / "
+            f"{tr.untrimmed_moment[1]:+.1f} N m, angle {np.degrees(tr.untrimmed_angle):.1f} deg), BG {100 * tr.metacentric_height:.2f} cm")
+    obj = object_model(p)
+    w = obj.weight_in_water(rho, g)
+    up = max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, [0, 0, -1, 0, 0, 0])
+    n = len(p.grasps.position)
+    lines.append(f"object preset: {obj.name} (construction {obj.construction}, params/object_mass_properties.csv)")
+    lines.append(f"  mass {obj.mass:.1f} kg, displaced volume {obj.volume:.4f} m^3, net weight in water {w:.1f} N; "
+                 f"swarm heave thrust {n * up:.0f} N = {n * up / w:.2f} x net weight")
+    lines.append("  added mass [surge, sway, heave] " + ", ".join(f"{x:.1f}" for x in obj.coefficients.added_mass[:3])
+                 + " kg; [roll, pitch, yaw] " + ", ".join(f"{x:.1f}" for x in obj.coefficients.added_mass[3:]) + " kg m^2")
+    lines.append(f"  source: {obj.source}")
+    return lines
 
 
 def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hydrostatics: bool = True,
@@ -534,13 +623,7 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()
 
-    solutions = []
-    for k in range(n_vehicles):
-        T_wg = T_wo @ frames[k]
-        sol = arm_kin.solve_grasp_configuration(
-            T_wg, base_in_vehicle, dh, p.vehicle_object.WS_min, p.vehicle_object.WS_max,
-            half_spaces=vehicle_half_spaces(p, T_wo, frames[k]), margin=p.initial.ws_margin)
-        solutions.append(sol)
+    solutions = grasp_configurations(p, n_vehicles, T_wo)
 
     hydro_nodes, hydro_sets, hydro_offsets, hydro_names = [], [], [], []
 
@@ -559,13 +642,13 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
     # -- object -----------------------------------------------------------------------
     obj_node = obj_body = None
     if grasp:
-        ob = p.object
+        obj = object_model(p)
         obj_dict = mbs.CreateRigidBody(
-            inertia=InertiaCuboid(p.object_mass.mass / (ob.length * ob.breadth * ob.height), [ob.length, ob.breadth, ob.height]),
+            inertia=RigidBodyInertia(mass=obj.mass, inertiaTensor=obj.inertia),
             referencePosition=list(T_wo[:3, 3]), referenceRotationMatrix=T_wo[:3, :3], gravity=gravity,
             nodeType=exu.NodeType.RotationEulerParameters, returnDict=True)
         obj_node, obj_body = obj_dict["nodeNumber"], obj_dict["bodyNumber"]
-        add_buoyancy(obj_body, [0, 0, 0], p.object_mass.volume)
+        add_buoyancy(obj_body, [0, 0, 0], obj.volume)
         add_hydro(obj_node, coeffs["object"], [0, 0, 0], ("object", 0))
 
     vehicles, arms, welds = [], [], []

@@ -109,8 +109,11 @@ def print_derived(p) -> None:
     print(f"  vehicle displaced volume      {vol['vehicle']:.4f} m^3 (trim ratio {p.vehicle_mass.trim_ratio:g} incl. arm)")
     print(f"  arm displaced volume          {vol['links'].sum():.4f} m^3, arm weight in water "
           f"{(7 * p.arm.m_l - rho * vol['links'].sum()) * g:.1f} N")
-    print(f"  object weight in water        {w_obj:.1f} N (mass {p.object_mass.mass:g} kg, volume {p.object_mass.volume:g} m^3)")
+    print(f"  object weight in water        {w_obj:.1f} N (mass {p.object_mass.mass:g} kg, volume {p.object_mass.volume:.4g} m^3)")
     print(f"  heave thrust per vehicle      {up:.1f} N; swarm of 4: {4 * up:.0f} N = {4 * up / w_obj:.1f} x object weight")
+    from mbs_models.system import fidelity_summary
+    for line in fidelity_summary(p):
+        print("  " + line)
 
 
 def _cmd_params(args) -> int:

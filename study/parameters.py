@@ -268,8 +268,10 @@ def _build_schema() -> dict[str, _TableSchema]:
         }),
         "grasps": _TableSchema("grasps.csv", None, grasps),
         "object_mass": _TableSchema("object_mass_properties.csv", None, {
-            "mass": _s("kg", "pos"), "volume": _s("m^3", "pos"),
-            "added_mass_factor": _s("1", "nonneg"),
+            "construction": _s("1", "pos_int"), "box_density_ratio": _s("1", "pos"),
+            "frame_member_diameter": _s("m", "pos"), "frame_member_wall": _s("m", "pos"),
+            "frame_material_density": _s("kg/m^3", "pos"), "frame_member_Cd": _s("1", "nonneg"),
+            "frame_member_CA": _s("1", "nonneg"),
         }),
         "thrusters": _TableSchema("thrusters.csv", None, thrusters),
         "hydrodynamics": _TableSchema("hydrodynamics.csv", None, {
@@ -659,25 +661,67 @@ class Grasps:
         return _ro(np.stack([rpy_to_matrix(r) for r in self.rpy]), (N_GRASPS, 3, 3))
 
 
+#: Object construction presets of ``object_mass_properties.csv`` (symbol ``construction``).
+OBJECT_CONSTRUCTIONS = {1: "closed box", 2: "open frame"}
+
+
+def object_mass_and_volume(om: Mapping[str, float], obj: Mapping[str, float], rho_w: float) -> tuple[float, float]:
+    """Mass [kg] and displaced volume [m^3] of the object from its construction (never typed in).
+
+    Closed box (1): the Table 8 envelope, sealed, ``volume = l b h``, ``mass = box_density_ratio *
+    rho_w * volume``. Open frame (2): the sealed tubular members of
+    :func:`mbs_models.hydro_coefficients.frame_members` (``frame_mass_volume``).
+    """
+    from mbs_models.hydro_coefficients import frame_mass_volume
+    l, b, h = obj["length"], obj["breadth"], obj["height"]
+    if int(om["construction"]) == 1:
+        volume = l * b * h
+        return float(om["box_density_ratio"] * rho_w * volume), float(volume)
+    return frame_mass_volume(l, b, h, om["frame_member_diameter"], om["frame_member_wall"],
+                             om["frame_material_density"])
+
+
 @dataclass(frozen=True)
 class ObjectMassProperties:
-    """Object mass and displaced volume (``object_mass_properties.csv``, assumed).
+    """Object construction, mass and displaced volume (``object_mass_properties.csv``, assumed).
 
-    Complements Table 8, whose negative buoyancy it must reproduce.
+    Complements Table 8, whose negative buoyancy it must reproduce. ``mass`` and ``volume`` are
+    derived from the construction (:func:`object_mass_and_volume`); the rest of the object model
+    (inertia, added mass, drag) is built from the same construction by
+    :func:`mbs_models.system.object_model`.
 
     Attributes
     ----------
+    construction : int
+        1 = closed box, 2 = open frame (:data:`OBJECT_CONSTRUCTIONS`).
+    box_density_ratio : float
+        Closed box: mean density over water density.
+    frame_member_diameter, frame_member_wall : float
+        Open frame: outer diameter and wall of the sealed tubular members, m.
+    frame_material_density : float
+        Open frame: density of the member material, kg/m^3.
+    frame_member_Cd, frame_member_CA : float
+        Open frame: cross-flow drag and 2-D added-mass coefficient of a member.
     mass : float
-        Mass in air, kg.
+        Mass in air, kg (derived).
     volume : float
-        Displaced volume, m^3.
-    added_mass_factor : float
-        Scale factor on the added mass derived from the envelope geometry.
+        Displaced volume, m^3 (derived).
     """
 
+    construction: int
+    box_density_ratio: float
+    frame_member_diameter: float
+    frame_member_wall: float
+    frame_material_density: float
+    frame_member_Cd: float
+    frame_member_CA: float
     mass: float
     volume: float
-    added_mass_factor: float
+
+    @property
+    def construction_name(self) -> str:
+        """'closed box' or 'open frame'."""
+        return OBJECT_CONSTRUCTIONS[self.construction]
 
     def weight_in_water(self, rho_w: float, g: float) -> float:
         """Weight minus buoyancy, N (positive: the object sinks).
@@ -1206,6 +1250,55 @@ def _read_overrides(path: Path, raw: bytes, errs: _Collector) -> tuple[HydroOver
 
 
 # --------------------------------------------------------------------------- cross-checks
+def with_object_construction(p: "Parameters", construction: int) -> "Parameters":
+    """The same parameters with another object construction preset (mass and volume re-derived).
+
+    Parameters
+    ----------
+    p : Parameters
+    construction : int, a key of :data:`OBJECT_CONSTRUCTIONS`.
+    """
+    if construction not in OBJECT_CONSTRUCTIONS:
+        raise ValueError(f"with_object_construction: construction must be one of {sorted(OBJECT_CONSTRUCTIONS)}, "
+                         f"got {construction!r}")
+    import dataclasses
+    om = dataclasses.replace(p.object_mass, construction=int(construction))
+    obj = {"length": p.object.length, "breadth": p.object.breadth, "height": p.object.height}
+    mass, volume = object_mass_and_volume(dataclasses.asdict(om), obj, p.environment.rho_w)
+    return dataclasses.replace(p, object_mass=dataclasses.replace(om, mass=mass, volume=volume))
+
+
+def _check_object(v, rows, paths, errs, derived) -> None:
+    """Object construction: a known preset, members that fit, buoyancy as Table 8 says."""
+    obj, om, env = v["object"], v["object_mass"], v["environment"]
+    if int(om["construction"]) not in OBJECT_CONSTRUCTIONS:
+        errs.add(paths["object_mass"], rows["object_mass"]["construction"],
+                 f"construction = {om['construction']!r}: expected one of "
+                 f"{', '.join(f'{k} ({n})' for k, n in OBJECT_CONSTRUCTIONS.items())}", "construction")
+        return
+    try:
+        mass, volume = object_mass_and_volume(om, obj, env["rho_w"])
+    except ValueError as exc:
+        errs.add(paths["object_mass"], rows["object_mass"]["frame_member_diameter"],
+                 f"open-frame members do not fit the envelope of {paths['object'].name}: {exc}",
+                 "frame_member_diameter")
+        return
+    derived["object_mass_volume"] = np.array([mass, volume])
+    key = "box_density_ratio" if int(om["construction"]) == 1 else "frame_member_wall"
+    net = env["rho_w"] * volume - mass  # buoyancy - weight, in kg
+    actual = 0 if abs(net) <= 1e-9 * mass else int(math.copysign(1, net))
+    if actual != int(obj["buoyancy_sign"]):
+        words = {-1: "negatively buoyant (sinks)", 0: "neutrally buoyant",
+                 1: "positively buoyant (floats)"}
+        errs.add(paths["object_mass"], rows["object_mass"][key],
+                 f"the {OBJECT_CONSTRUCTIONS[int(om['construction'])]} construction gives mass {mass!r} kg "
+                 f"and volume {volume!r} m^3, with rho_w = {env['rho_w']!r} kg/m^3 the object is "
+                 f"{words[actual]}, but {paths['object'].name} buoyancy_sign = {int(obj['buoyancy_sign'])} "
+                 f"requires it {words[int(obj['buoyancy_sign'])]}: mass must be "
+                 f"{'>' if obj['buoyancy_sign'] < 0 else '<' if obj['buoyancy_sign'] > 0 else '='}"
+                 f" rho_w*volume = {env['rho_w'] * volume!r} kg", key)
+
+
 def _cross_check(v: dict[str, dict[str, float]], rows: dict[str, dict[str, int]],
                  paths: dict[str, Path], errs: _Collector) -> dict[str, np.ndarray]:
     """Check relations within and between tables; return derived arrays.
@@ -1254,25 +1347,7 @@ def _cross_check(v: dict[str, dict[str, float]], rows: dict[str, dict[str, int]]
                          f"{paths['object'].name} (half sizes {half.tolist()} m)", f"g{k}")
 
     if ok("object", "object_mass") and has("environment", "rho_w"):
-        obj, om, env = v["object"], v["object_mass"], v["environment"]
-        envelope = obj["length"] * obj["breadth"] * obj["height"]
-        if om["volume"] > envelope * (1.0 + 1e-12):
-            errs.add(paths["object_mass"], rows["object_mass"]["volume"],
-                     f"displaced volume {om['volume']!r} m^3 exceeds the object envelope "
-                     f"length*breadth*height = {envelope!r} m^3 of {paths['object'].name}",
-                     "volume")
-        net = env["rho_w"] * om["volume"] - om["mass"]  # buoyancy - weight, in kg
-        actual = 0 if abs(net) <= 1e-9 * om["mass"] else int(math.copysign(1, net))
-        if actual != int(obj["buoyancy_sign"]):
-            words = {-1: "negatively buoyant (sinks)", 0: "neutrally buoyant",
-                     1: "positively buoyant (floats)"}
-            errs.add(paths["object_mass"], rows["object_mass"]["mass"],
-                     f"mass {om['mass']!r} kg and volume {om['volume']!r} m^3 with rho_w = "
-                     f"{env['rho_w']!r} kg/m^3 make the object {words[actual]}, but "
-                     f"{paths['object'].name} buoyancy_sign = {int(obj['buoyancy_sign'])} "
-                     f"requires it {words[int(obj['buoyancy_sign'])]}: mass must be "
-                     f"{'>' if obj['buoyancy_sign'] < 0 else '<' if obj['buoyancy_sign'] > 0 else '='}"
-                     f" rho_w*volume = {env['rho_w'] * om['volume']!r} kg", "mass")
+        _check_object(v, rows, paths, errs, derived)
 
     t = v["thrusters"]
     dirs = np.full((N_THRUSTERS, 3), np.nan)
@@ -1349,7 +1424,10 @@ def _assemble(v: dict[str, dict[str, float]], derived: dict[str, np.ndarray]) ->
                          (N_GRASPS, 3)),
             rpy=_ro([[g[f"g{k}_{a}"] for a in ("roll", "pitch", "yaw")]
                      for k in range(1, N_GRASPS + 1)], (N_GRASPS, 3))),
-        "object_mass": ObjectMassProperties(**v["object_mass"]),
+        "object_mass": ObjectMassProperties(
+            **{k: v["object_mass"][k] for k in v["object_mass"] if k != "construction"},
+            construction=int(v["object_mass"]["construction"]),
+            mass=float(derived["object_mass_volume"][0]), volume=float(derived["object_mass_volume"][1])),
         "thrusters": Thrusters(
             position=_ro([[th[f"T{k}_{c}"] for c in "xyz"] for k in tk], (N_THRUSTERS, 3)),
             direction=_ro(derived["thruster_direction"], (N_THRUSTERS, 3)),

@@ -92,8 +92,10 @@ def test_assumed_tables_shapes(params):
     assert params.grasps.position.shape == (4, 3) and params.grasps.rpy.shape == (4, 3)
     assert params.grasps.rpy[:, 0].tolist() == [PI / 2, PI / 2, -PI / 2, -PI / 2]
     assert params.hydro_overrides == ()
+    # closed box (default construction): (ratio - 1) rho_w l b h g = 0.01 * 1025 * 7 * 9.81
+    assert params.object_mass.construction == 1
     assert params.object_mass.weight_in_water(params.environment.rho_w,
-                                              params.environment.g) == pytest.approx(380.1375)
+                                              params.environment.g) == pytest.approx(703.8675)
 
 
 def test_grasp_approach_axis_points_into_end_face(params):
@@ -214,9 +216,15 @@ def test_workspace_order(folder):
 
 
 def test_positively_buoyant_object(folder):
-    _replace_value(folder / "object_mass_properties.csv", "mass", "value", "400")
+    _replace_value(folder / "object_mass_properties.csv", "box_density_ratio", "value", "0.99")
     with _raises("object_mass_properties.csv",
-                 r"row 1 \(symbol 'mass'\).*positively buoyant.*buoyancy_sign = -1"):
+                 r"row 2 \(symbol 'box_density_ratio'\).*positively buoyant.*buoyancy_sign = -1"):
+        load_parameters(folder)
+
+
+def test_unknown_object_construction(folder):
+    _replace_value(folder / "object_mass_properties.csv", "construction", "value", "3")
+    with _raises("object_mass_properties.csv", r"symbol 'construction'.*1 \(closed box\), 2 \(open frame\)"):
         load_parameters(folder)
 
 

@@ -1,0 +1,76 @@
+"""Object construction presets (issue [fidelity] item 2): one construction gives mass, displaced
+volume, inertia, added mass and drag; the swarm can carry each preset's net weight."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mbs_models.hydro_coefficients import box_coefficients
+from mbs_models.system import object_model
+from mbs_models.thrusters import max_pure_wrench
+from study.parameters import OBJECT_CONSTRUCTIONS, with_object_construction
+
+#: Stated margin: the swarm's pure-heave thrust must be at least twice the object's net weight, so
+#: that half of it stays free for attitude control, the swarm potentials and disturbances.
+HEAVE_MARGIN = 2.0
+
+
+@pytest.mark.parametrize("construction", sorted(OBJECT_CONSTRUCTIONS))
+def test_swarm_heave_thrust_carries_the_net_weight_with_margin(params, construction):
+    p = with_object_construction(params, construction)
+    obj = object_model(p)
+    w = obj.weight_in_water(p.environment.rho_w, p.environment.g)
+    up = max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, [0, 0, -1, 0, 0, 0])
+    assert w > 0, f"{obj.name}: net weight {w:.1f} N, but Table 8 says the object sinks"
+    assert len(p.grasps.position) * up >= HEAVE_MARGIN * w, (
+        f"{obj.name}: swarm heave thrust {len(p.grasps.position) * up:.0f} N < {HEAVE_MARGIN} x net weight {w:.0f} N")
+    assert obj.mass == p.object_mass.mass and obj.volume == p.object_mass.volume, "object model and tables disagree"
+
+
+def test_closed_box_has_the_envelope_mass_and_added_mass(params):
+    p = with_object_construction(params, 1)
+    obj = object_model(p)
+    l, b, h, rho = p.object.length, p.object.breadth, p.object.height, p.environment.rho_w
+    assert obj.volume == pytest.approx(l * b * h, rel=1e-12), "closed box volume is not the envelope"
+    assert obj.mass == pytest.approx(p.object_mass.box_density_ratio * rho * l * b * h, rel=1e-12)
+    env = box_coefficients(l, b, h, rho, cd=(1, 1, 1), cd_rot=1, mass=obj.mass, linear_time_constant=1)
+    np.testing.assert_allclose(obj.coefficients.added_mass, env.added_mass, rtol=1e-12,
+                               err_msg="closed box: added mass is not the envelope's")
+    # sway by hand from DNV-RP-H103 Table A-2: the block is 4 m long along y, face 1.75 x 1 m.
+    # square prism row with a = sqrt(1.75 * 1), b/a = 4/a = 3.024: f = C_A b/a between rows 3 (0.24*3) and
+    # 4 (0.19*4); the face's shape through the plate rows b/a = 1.59 (0.704) and 2.0 (0.757), in a/b
+    a = np.sqrt(l * h)
+    t = b / a
+    f = 0.72 + (t - 3.0) * (0.76 - 0.72)
+    u = h / l                                          # a/b of the 1 x 1.75 face
+    ca_face = 0.757 + (u - 0.5) / (1 / 1.59 - 0.5) * (0.704 - 0.757)
+    m_sway = ca_face * rho * np.pi / 4 * h * h * l * f / (0.579 * np.pi / 4)
+    assert obj.coefficients.added_mass[1] == pytest.approx(m_sway, rel=1e-9), \
+        f"closed-box sway added mass {obj.coefficients.added_mass[1]:.1f} kg, DNV by hand {m_sway:.1f} kg"
+
+
+def test_open_frame_added_mass_equals_strip_theory_closed_form(params):
+    p = with_object_construction(params, 2)
+    obj = object_model(p)
+    om = p.object_mass
+    D = om.frame_member_diameter
+    rho = p.environment.rho_w
+    Lx, Ly, Lz = p.object.length - D, p.object.breadth - D, p.object.height - D
+    ax, ay, az = Lx / 2, Ly / 2, Lz / 2                # half distances between the member centre lines
+    m1 = om.frame_member_CA * rho * np.pi * D * D / 4  # added mass per length, normal to a member
+    expected = m1 * np.array([
+        4 * (Ly + Lz), 4 * (Lx + Lz), 4 * (Lx + Ly),
+        4 * Lx * (ay ** 2 + az ** 2) + 4 * (Ly ** 3 + Lz ** 3) / 12,
+        4 * Ly * (ax ** 2 + az ** 2) + 4 * (Lx ** 3 + Lz ** 3) / 12,
+        4 * Lz * (ax ** 2 + ay ** 2) + 4 * (Lx ** 3 + Ly ** 3) / 12])
+    np.testing.assert_allclose(obj.coefficients.added_mass, expected, rtol=1e-12,
+                               err_msg="open frame added mass vs strip-theory closed form")
+    # translational drag: 1/2 rho Cd D times the member length normal to the motion
+    drag = 0.5 * rho * om.frame_member_Cd * D * np.array([4 * (Ly + Lz), 4 * (Lx + Lz), 4 * (Lx + Ly)])
+    np.testing.assert_allclose(obj.coefficients.quadratic_damping[:3], drag, rtol=1e-12)
+    # mass and displaced volume of the sealed members, nothing entrained
+    L = 4 * (Lx + Ly + Lz)
+    assert obj.volume == pytest.approx(np.pi / 4 * D * D * L, rel=1e-12)
+    wall = np.pi / 4 * (D ** 2 - (D - 2 * om.frame_member_wall) ** 2)
+    assert obj.mass == pytest.approx(om.frame_material_density * wall * L, rel=1e-12)
+    assert obj.coefficients.added_mass[2] < 0.1 * object_model(with_object_construction(params, 1)).coefficients.added_mass[2]
