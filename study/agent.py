@@ -24,7 +24,7 @@ from mbs_models import arm as arm_kin
 from study import estimation as est
 from study.controllers import ArmController, ThrusterAllocator, VehicleController
 from study.network import Inbox, Outbox, Schedule
-from study.potentials import PotentialForces, PotentialGains, vehicle_forces
+from study.potentials import PotentialForces, PotentialGains, object_environment_from_vehicle, vehicle_forces
 from study.sensors import MahonyFilter, compensate_magnetometer
 
 #: Stand-in distance vector for an obstacle the echosounder does not see: beyond any influence.
@@ -52,6 +52,9 @@ class AgentKnowledge:
     rho, g : water density and gravity for the depth conversion.
     n_obstacles : int, number of echosounder rows (one per obstacle track).
     mode : 'decentralized' or 'ideal'.
+    object_half_sizes : (3,) half extents of the object box (Table 8), known a priori, or None:
+        with it the agent adds the Object-Environment layer (sec. 2.1.4, scenario option
+        ``object_environment``); None leaves the layer off.
     """
     index: int
     n_vehicles: int
@@ -70,6 +73,7 @@ class AgentKnowledge:
     g: float
     n_obstacles: int
     mode: str = "decentralized"
+    object_half_sizes: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -215,8 +219,11 @@ class VehicleAgent:
             d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3) if k.n_obstacles else np.zeros((0, 3))
         d_obs_est = d_obs.copy()
         d_obs = np.where(np.isfinite(d_obs), d_obs, _FAR)
+        # Object-Environment layer: box known a priori, own pose in the object frame (eq. 16), own echoes
+        obj_env = (None if k.object_half_sizes is None else
+                   object_environment_from_vehicle(k.object_half_sizes, eta_obj, R_ov, R_use, d_obs_est))
         forces = vehicle_forces(np.zeros(3) if d_swarm is None else d_swarm, d_neighbours, d_ee, d_obs,
-                                k.gains, np.zeros(len(d_obs)))
+                                k.gains, np.zeros(len(d_obs)), object_environment=obj_env)
 
         f_world = forces.total + np.array([0.0, 0.0, k.weight_feedforward])
         wrench = self._vehicle_ctrl.step("transport", R_use, r.gyro, rpy_setpoint=k.rpy_setpoint,

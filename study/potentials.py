@@ -11,7 +11,9 @@ Each I-AUV is steered by the sum of forces derived from potentials of distance:
   every obstacle;
 * Object-Environment layer (sec. 2.1.4): the paper only says the scheme may be
   extended with such a potential. It is implemented here as an optional extra
-  (:func:`object_environment_force`), switched off by default.
+  (:func:`object_environment_force`), switched off by default; a scenario turns it
+  on with ``object_environment = true``, and each agent then builds its input from
+  its own knowledge (:func:`object_environment_from_vehicle`).
 
 Sign convention
 ---------------
@@ -75,6 +77,7 @@ __all__ = [
     "obstacle_forces",
     "box_sphere_clearance",
     "object_environment_force",
+    "object_environment_from_vehicle",
     "vehicle_forces",
     "characteristic_curves",
 ]
@@ -535,6 +538,42 @@ class ObjectEnvironmentInput:
         o = p.object
         half = 0.5 * np.array([o.length, o.breadth, o.height], dtype=float)
         return cls(centre, rotation, half, sphere_centres, sphere_radii)
+
+
+def object_environment_from_vehicle(half_sizes, eta_obj, R_ov, R_wv, d_obstacles
+                                    ) -> ObjectEnvironmentInput:
+    """The Object-Environment input as one vehicle knows it (no other body's state).
+
+    The vehicle knows the object's box a priori (``half_sizes``, Table 8 / 2), its own pose in the
+    object frame from its joint encoders (eq. 16: ``eta_obj`` = vehicle origin in the object
+    frame, ``R_ov`` = vehicle-to-object rotation), its attitude ``R_wv`` and the obstacle vectors of
+    its echosounder, the rows ``d_obstacles`` (surface point -> vehicle, world axes, eq. 22 with
+    the Table 4 direction; NaN rows are not seen) that its Vehicle-Environment layer uses. All
+    positions are taken relative to the vehicle, in world axes: the object centre is
+    ``-R_wo eta_obj`` with ``R_wo = R_wv R_ov^T``, each return point is ``-d``. A return is a
+    point of an obstacle surface, so it enters :func:`box_sphere_clearance` as a sphere of radius
+    0: the clearance is that of the box to the sensed points. With one nearest-point return per
+    obstacle (the echosounder model) this is an upper bound of the true box-sphere clearance that
+    is close to it when the vehicle sits between the object and the obstacle; more returns over
+    the surface (a scanning sonar) tighten it. No obstacle radius or position is needed.
+
+    Parameters
+    ----------
+    half_sizes : array_like, shape (3,)
+    eta_obj : array_like, shape (3,)
+    R_ov, R_wv : array_like, shape (3, 3)
+    d_obstacles : array_like, shape (m, 3)
+
+    Returns
+    -------
+    ObjectEnvironmentInput
+        In coordinates relative to the vehicle (world axes): forces do not depend on the origin.
+    """
+    R_wo = np.asarray(R_wv, dtype=float) @ np.asarray(R_ov, dtype=float).T
+    d = np.asarray(d_obstacles, dtype=float).reshape(-1, 3)
+    seen = d[np.all(np.isfinite(d), axis=1)]
+    return ObjectEnvironmentInput(-R_wo @ _vec3(eta_obj, "eta_obj"), R_wo, half_sizes, -seen,
+                                  np.zeros(len(seen)))
 
 
 def object_environment_force(env: ObjectEnvironmentInput, d_oe, k_oe, *,

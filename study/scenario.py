@@ -14,6 +14,7 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     seed = 1                     # numpy Generator seed of every random stream
     estimation = "decentralized" # or "ideal" (true distance vectors, paper sec. 2.2 comparison)
     noise = true                 # false: every sensor noiseless (SensorParameters.noiseless())
+    object_environment = false   # true: the agents add the Object-Environment layer (sec. 2.1.4)
 
     [object]
     position = [x, y, z]
@@ -109,6 +110,7 @@ class Scenario:
     obstacles: tuple
     path: Path
     overrides: Mapping[str, Any] = field(default_factory=dict)   # dotted key path -> value applied at load
+    object_environment: bool = False                             # the agents add the sec. 2.1.4 layer
 
 
 # --------------------------------------------------------------------------- bounds
@@ -162,6 +164,7 @@ SCHEMA: Mapping[str, _Key] = {
     "seed": _Key("int", lo=0, hi=MAX_SEED, text="a non-negative integer"),
     "estimation": _Key("str", required=False, default="decentralized", choices=ESTIMATION_MODES),
     "noise": _Key("bool", required=False, default=True, text="true or false"),
+    "object_environment": _Key("bool", required=False, default=False, text="true or false"),
     "object": _Key("table", children={
         "position": _POS,
         "yaw": _Key("number", required=False, default=0.0, lo=-2 * math.pi, hi=2 * math.pi, text="rad"),
@@ -444,7 +447,7 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         trajectory=Trajectory(tr["start"], tr["end"], tr["speed"], tr["t_start"]),
         surface_offset=sv["offset"],
         obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
-        path=path, overrides=applied)
+        path=path, overrides=applied, object_environment=v["object_environment"])
 
 
 def _check_geometry(chk: _Checker, v: dict) -> None:

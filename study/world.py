@@ -70,7 +70,8 @@ class World:
                 gains=gains, control=p.control, sensors=sp, network=p.network, H=p.thrusters.H,
                 max_thrust=p.thrusters.max_thrust,
                 weight_feedforward=-p.control.weight_compensation * w_obj / n_vehicles,
-                rho=rho, g=g, n_obstacles=len(self.obstacle_radii), mode=scenario.estimation)
+                rho=rho, g=g, n_obstacles=len(self.obstacle_radii), mode=scenario.estimation,
+                object_half_sizes=0.5 * p.object.dimensions if scenario.object_environment else None)
             self.agents.append(VehicleAgent(knowledge, self.network.inbox(i), self.network.outbox(i)))
         self.t_prev = None
         self.outputs = [None] * n_vehicles
