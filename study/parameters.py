@@ -958,6 +958,8 @@ class Parameters:
         ``control.csv`` (sec. 3.2 controllers, Delta t).
     trim : mbs_models.trim.TrimParameters
         ``trim.csv`` (where the working-pose trim foam and lead sit).
+    object_environment : study.potentials.ObjectEnvironmentParameters
+        ``object_environment.csv`` (gains of the optional sec. 2.1.4 layer).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
     folder : pathlib.Path
@@ -988,6 +990,7 @@ class Parameters:
     network: Any
     control: Any
     trim: Any
+    object_environment: Any
     hydro_overrides: tuple[HydroOverride, ...]
     folder: Path
     files: tuple[str, ...]
@@ -1475,6 +1478,7 @@ _EXTRA_TABLES = (
     ("network", "study.network", "NetworkParameters"),
     ("control", "study.controllers", "ControlParameters"),
     ("trim", "mbs_models.trim", "TrimParameters"),
+    ("object_environment", "study.potentials", "ObjectEnvironmentParameters"),
 )
 
 

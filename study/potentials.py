@@ -617,6 +617,34 @@ def object_environment_force(env: ObjectEnvironmentInput, d_oe, k_oe, *,
 # ----------------------------------------------------------------------------
 # gains and results
 # ----------------------------------------------------------------------------
+#: Table of the Object-Environment layer's gains (read by :func:`study.load_parameters`).
+TABLE_FILE = "object_environment.csv"
+
+#: Schema of :data:`TABLE_FILE`: symbol -> (unit, rule).
+SCHEMA: dict[str, tuple[str, str]] = {"d_OE": ("m", "pos"), "k_OE": ("N m^2", "pos")}
+
+
+@dataclass(frozen=True)
+class ObjectEnvironmentParameters:
+    """Gains of the optional Object-Environment layer (``params/object_environment.csv``).
+
+    Attributes
+    ----------
+    d_OE : float
+        Clearance from which the force vanishes, m.
+    k_OE : float
+        Slope of the repulsion, N m^2 (per vehicle).
+    """
+
+    d_OE: float
+    k_OE: float
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, float]) -> "ObjectEnvironmentParameters":
+        """Build from symbol -> value (``study.parameters.read_symbol_table`` output)."""
+        return cls(d_OE=float(values["d_OE"]), k_OE=float(values["k_OE"]))
+
+
 @dataclass(frozen=True)
 class PotentialGains:
     """Bounds and slopes of all characteristic functions (Tables 1-3).
@@ -674,10 +702,16 @@ class PotentialGains:
             ``p.vehicle_environment.d_O, .k_O``, e.g.
             ``study.load_parameters()``.
         d_oe, k_oe : float, optional
-            Gains of the Object-Environment extension; by default the Table 3
-            values ``d_O`` and ``k_O``.
+            Gains of the Object-Environment extension; by default those of
+            ``p.object_environment`` (``params/object_environment.csv``) when
+            ``p`` has it, else the Table 3 values ``d_O`` and ``k_O``.
         """
         vv, vo, ve = p.vehicle_vehicle, p.vehicle_object, p.vehicle_environment
+        oe = getattr(p, "object_environment", None)
+        if d_oe is None and oe is not None:
+            d_oe = oe.d_OE
+        if k_oe is None and oe is not None:
+            k_oe = oe.k_OE
         return cls(
             R=vv.R, k_s=vv.k_s, k_p=vv.k_p, d_c=vv.d_c, k_c=vv.k_c,
             ws_max=vo.WS_max, k_ws=vo.k_WS, ws_min=vo.WS_min, k_ra=vo.k_RA,
