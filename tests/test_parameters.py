@@ -92,10 +92,12 @@ def test_assumed_tables_shapes(params):
     assert params.grasps.position.shape == (4, 3) and params.grasps.rpy.shape == (4, 3)
     assert params.grasps.rpy[:, 0].tolist() == [PI / 2, PI / 2, -PI / 2, -PI / 2]
     assert params.hydro_overrides == ()
-    # closed box (default construction): (ratio - 1) rho_w l b h g = 0.01 * 1025 * 7 * 9.81
-    assert params.object_mass.construction == 1
+    # open frame (default construction): 12 sealed steel tubes, D = 0.2 m, wall 7 mm, 24.6 m in all
+    assert params.object_mass.construction == 2
+    L = 4 * (1.55 + 3.8 + 0.8)
+    w = (7850 * np.pi / 4 * (0.2 ** 2 - 0.186 ** 2) - 1025 * np.pi / 4 * 0.2 ** 2) * L * 9.81
     assert params.object_mass.weight_in_water(params.environment.rho_w,
-                                              params.environment.g) == pytest.approx(703.8675)
+                                              params.environment.g) == pytest.approx(w, rel=1e-12)
 
 
 def test_grasp_approach_axis_points_into_end_face(params):
@@ -216,6 +218,7 @@ def test_workspace_order(folder):
 
 
 def test_positively_buoyant_object(folder):
+    _replace_value(folder / "object_mass_properties.csv", "construction", "value", "1")
     _replace_value(folder / "object_mass_properties.csv", "box_density_ratio", "value", "0.99")
     with _raises("object_mass_properties.csv",
                  r"row 2 \(symbol 'box_density_ratio'\).*positively buoyant.*buoyancy_sign = -1"):
