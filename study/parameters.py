@@ -1688,11 +1688,12 @@ def _check_derived(p: Parameters, rows, paths, overridden=()) -> None:
         direction = [0, 0, -1 if load > 0 else 1, 0, 0, 0]               # NED: up is -z
         capacity = N_GRASPS * max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, direction)
         if abs(load) > 0 and capacity < MIN_THRUST_MARGIN * abs(load):
-            errs.add(paths["object_mass"], rows["object_mass"]["construction"],
+            key = "box_density_ratio" if p.object_mass.construction == 1 else "frame_member_wall"
+            errs.add(paths["object_mass"], rows["object_mass"][key],
                      f"thrust margin {capacity / abs(load):.3g}: the {N_GRASPS} vehicles' pure heave thrust "
                      f"({capacity:.4g} N, {paths['thrusters'].name}) must be at least {MIN_THRUST_MARGIN:g} x "
                      f"the static vertical load {abs(load):.4g} N (object weight in water {w_obj:.4g} N + "
-                     f"{N_GRASPS} x I-AUV net weight {w_veh:.4g} N)", "construction")
+                     f"{N_GRASPS} x I-AUV net weight {w_veh:.4g} N)", key)
     errs.raise_if_any()
 
 
