@@ -182,7 +182,8 @@ def test_gains_from_parameters(tables, gains):
     assert (gains.ws_max, gains.k_ws, gains.ws_min, gains.k_ra) == (
         vo.WS_max, vo.k_WS, vo.WS_min, vo.k_RA)
     assert (gains.d_o, gains.k_o) == (ve.d_O, ve.k_O)
-    oe = tables.object_environment        # params/object_environment.csv (the sec. 2.1.4 layer's own gains)
+    import study
+    oe = study.load_parameters().object_environment   # params/object_environment.csv (the sec. 2.1.4 layer's own gains)
     assert (gains.d_oe, gains.k_oe) == (oe.d_OE, oe.k_OE)
     with pytest.raises(dataclasses.FrozenInstanceError):
         gains.R = 1.0
