@@ -11,7 +11,9 @@ Each I-AUV is steered by the sum of forces derived from potentials of distance:
   every obstacle;
 * Object-Environment layer (sec. 2.1.4): the paper only says the scheme may be
   extended with such a potential. It is implemented here as an optional extra
-  (:func:`object_environment_force`), switched off by default.
+  (:func:`object_environment_force`), switched off by default; a scenario turns it
+  on with ``object_environment = true``, and each agent then builds its input from
+  its own knowledge (:func:`object_environment_from_vehicle`).
 
 Sign convention
 ---------------
@@ -75,6 +77,7 @@ __all__ = [
     "obstacle_forces",
     "box_sphere_clearance",
     "object_environment_force",
+    "object_environment_from_vehicle",
     "vehicle_forces",
     "characteristic_curves",
 ]
@@ -537,6 +540,42 @@ class ObjectEnvironmentInput:
         return cls(centre, rotation, half, sphere_centres, sphere_radii)
 
 
+def object_environment_from_vehicle(half_sizes, eta_obj, R_ov, R_wv, d_obstacles
+                                    ) -> ObjectEnvironmentInput:
+    """The Object-Environment input as one vehicle knows it (no other body's state).
+
+    The vehicle knows the object's box a priori (``half_sizes``, Table 8 / 2), its own pose in the
+    object frame from its joint encoders (eq. 16: ``eta_obj`` = vehicle origin in the object
+    frame, ``R_ov`` = vehicle-to-object rotation), its attitude ``R_wv`` and the obstacle vectors of
+    its echosounder, the rows ``d_obstacles`` (surface point -> vehicle, world axes, eq. 22 with
+    the Table 4 direction; NaN rows are not seen) that its Vehicle-Environment layer uses. All
+    positions are taken relative to the vehicle, in world axes: the object centre is
+    ``-R_wo eta_obj`` with ``R_wo = R_wv R_ov^T``, each return point is ``-d``. A return is a
+    point of an obstacle surface, so it enters :func:`box_sphere_clearance` as a sphere of radius
+    0: the clearance is that of the box to the sensed points. With one nearest-point return per
+    obstacle (the echosounder model) this is an upper bound of the true box-sphere clearance that
+    is close to it when the vehicle sits between the object and the obstacle; more returns over
+    the surface (a scanning sonar) tighten it. No obstacle radius or position is needed.
+
+    Parameters
+    ----------
+    half_sizes : array_like, shape (3,)
+    eta_obj : array_like, shape (3,)
+    R_ov, R_wv : array_like, shape (3, 3)
+    d_obstacles : array_like, shape (m, 3)
+
+    Returns
+    -------
+    ObjectEnvironmentInput
+        In coordinates relative to the vehicle (world axes): forces do not depend on the origin.
+    """
+    R_wo = np.asarray(R_wv, dtype=float) @ np.asarray(R_ov, dtype=float).T
+    d = np.asarray(d_obstacles, dtype=float).reshape(-1, 3)
+    seen = d[np.all(np.isfinite(d), axis=1)]
+    return ObjectEnvironmentInput(-R_wo @ _vec3(eta_obj, "eta_obj"), R_wo, half_sizes, -seen,
+                                  np.zeros(len(seen)))
+
+
 def object_environment_force(env: ObjectEnvironmentInput, d_oe, k_oe, *,
                              d_min=D_MIN) -> np.ndarray:
     """Optional Object-Environment force on a carrying vehicle (extension of sec. 2.1.4).
@@ -578,6 +617,34 @@ def object_environment_force(env: ObjectEnvironmentInput, d_oe, k_oe, *,
 # ----------------------------------------------------------------------------
 # gains and results
 # ----------------------------------------------------------------------------
+#: Table of the Object-Environment layer's gains (read by :func:`study.load_parameters`).
+TABLE_FILE = "object_environment.csv"
+
+#: Schema of :data:`TABLE_FILE`: symbol -> (unit, rule).
+SCHEMA: dict[str, tuple[str, str]] = {"d_OE": ("m", "pos"), "k_OE": ("N m^2", "pos")}
+
+
+@dataclass(frozen=True)
+class ObjectEnvironmentParameters:
+    """Gains of the optional Object-Environment layer (``params/object_environment.csv``).
+
+    Attributes
+    ----------
+    d_OE : float
+        Clearance from which the force vanishes, m.
+    k_OE : float
+        Slope of the repulsion, N m^2 (per vehicle).
+    """
+
+    d_OE: float
+    k_OE: float
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, float]) -> "ObjectEnvironmentParameters":
+        """Build from symbol -> value (``study.parameters.read_symbol_table`` output)."""
+        return cls(d_OE=float(values["d_OE"]), k_OE=float(values["k_OE"]))
+
+
 @dataclass(frozen=True)
 class PotentialGains:
     """Bounds and slopes of all characteristic functions (Tables 1-3).
@@ -635,10 +702,16 @@ class PotentialGains:
             ``p.vehicle_environment.d_O, .k_O``, e.g.
             ``study.load_parameters()``.
         d_oe, k_oe : float, optional
-            Gains of the Object-Environment extension; by default the Table 3
-            values ``d_O`` and ``k_O``.
+            Gains of the Object-Environment extension; by default those of
+            ``p.object_environment`` (``params/object_environment.csv``) when
+            ``p`` has it, else the Table 3 values ``d_O`` and ``k_O``.
         """
         vv, vo, ve = p.vehicle_vehicle, p.vehicle_object, p.vehicle_environment
+        oe = getattr(p, "object_environment", None)
+        if d_oe is None and oe is not None:
+            d_oe = oe.d_OE
+        if k_oe is None and oe is not None:
+            k_oe = oe.k_OE
         return cls(
             R=vv.R, k_s=vv.k_s, k_p=vv.k_p, d_c=vv.d_c, k_c=vv.k_c,
             ws_max=vo.WS_max, k_ws=vo.k_WS, ws_min=vo.WS_min, k_ra=vo.k_RA,
