@@ -31,8 +31,8 @@ test: $(STAMP) ## run the whole test suite (the README's and CI's test command)
 test-fast: $(STAMP) ## run the tests without the multibody simulations marked slow
 	MPLBACKEND=Agg $(PY) -m pytest -q -m "not slow"
 
-bench: $(STAMP) ## benchmark: real-time factors with and without hydrodynamics -> reports/bench/core.json
-	$(PY) -m study bench $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))
+bench: $(STAMP) ## benchmark: core model and full scenario [SCENARIO=paper] with its split -> reports/bench/core.json, scenario.json
+	$(PY) -m study bench $(ARGS) $(if $(DURATION),--duration $(DURATION))
 
 run: $(STAMP) ## run one scenario: make run SCENARIO=hold [DURATION=5] -> reports/runs/SCENARIO[-5s]/
 	$(PY) -m study run --scenario $(or $(SCENARIO),hold) $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))

@@ -4,7 +4,7 @@ Commands
 --------
 params     validate the parameter tables (and optionally a scenario) and print the derived quantities
 scenarios  list the scenarios with their one-line descriptions
-bench      speed benchmark of the core model (writes reports/bench/core.json)
+bench      speed benchmarks: core model and full paper scenario (reports/bench/core.json, scenario.json)
 run        run a scenario and store its time series (reports/runs/NAME/)
 reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
 sweep      run (or resume) a study of params/studies/NAME.toml -> reports/studies/NAME/
@@ -53,12 +53,12 @@ def add_params_option(parser: argparse.ArgumentParser) -> None:
                              "(default: the project's params/)")
 
 
-def add_scenario_option(parser: argparse.ArgumentParser, default: str | None) -> None:
+def add_scenario_option(parser: argparse.ArgumentParser, default: str | None, what: str = "") -> None:
     """``--scenario NAME|FILE``: a scenario by name (params/scenarios/NAME.toml) or a TOML file."""
     parser.add_argument("--scenario", metavar="NAME|FILE", default=default,
                         help="scenario name from params/scenarios/ (see 'python -m study scenarios') or a "
                              ".toml file relative to the current directory"
-                             + (f" (default: {default})" if default else ""))
+                             + (f" (default: {default})" if default else "") + (f"; {what}" if what else ""))
 
 
 def add_duration_option(parser: argparse.ArgumentParser, default: float | None = None, what: str = "") -> None:
@@ -148,7 +148,9 @@ def _cmd_scenarios(args) -> int:
 def _cmd_bench(args) -> int:
     from study import bench
     p, sc = load_common(args)
-    bench.run(duration=args.duration, folder=p.folder, parameters=p, scenario=sc)
+    bench.run(duration=args.duration, folder=p.folder, parameters=p, scenario=sc,
+              scenario_duration=args.scenario_duration, scaling_duration=args.scaling_duration,
+              core=args.only in (None, "core"), full=args.only in (None, "scenario"))
     return exits.EXIT_OK
 
 
@@ -192,11 +194,18 @@ def build_parser() -> argparse.ArgumentParser:
                         epilog=EXIT_CODES_HELP)
     sl.set_defaults(func=_cmd_scenarios)
 
-    sb = sub.add_parser("bench", help="real-time factors with and without hydrodynamics -> reports/bench/",
+    sb = sub.add_parser("bench", help="real-time factors of the core model (with and without hydrodynamics) "
+                        "and of the full scenario with its wall-time split -> reports/bench/",
                         epilog=EXIT_CODES_HELP)
     add_params_option(sb)
-    add_scenario_option(sb, None)
-    add_duration_option(sb, 60.0, "simulated seconds per benchmark run")
+    add_scenario_option(sb, None, "the scenario of the full-scenario benchmark (default: paper)")
+    add_duration_option(sb, 60.0, "simulated seconds per core benchmark run")
+    sb.add_argument("--scenario-duration", metavar="SECONDS", type=_duration, default=120.0,
+                    help="simulated seconds of the full scenario and of its bare multibody twin (default 120)")
+    sb.add_argument("--scaling-duration", metavar="SECONDS", type=_duration, default=30.0,
+                    help="simulated seconds per vehicle count (4, 6, 8) of the n-scaling runs (default 30)")
+    sb.add_argument("--only", choices=("core", "scenario"), default=None,
+                    help="run only the core or only the full-scenario benchmark (default: both)")
     sb.set_defaults(func=_cmd_bench)
 
     su = sub.add_parser("run", help="run a scenario -> reports/runs/NAME/ (time series, network log, summary)",

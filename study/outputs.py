@@ -73,6 +73,29 @@ def write_json(path: Path, data) -> None:
         os.fsync(fh.fileno())
 
 
+def write_json_atomic(path: Path, data) -> Path:
+    """Write one JSON file that is never seen half-written (e.g. ``reports/bench/core.json``).
+
+    The data go to a temporary sibling ``.NAME.tmp-<pid>``, are flushed to disk and the sibling is
+    renamed over ``path`` in one step (Ctrl-C deferred meanwhile); on any failure the temporary file
+    is removed and ``path`` keeps its previous contents.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    try:
+        write_json(tmp, data)
+        with exits.critical():
+            os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise
+    return path
+
+
 def _json_default(obj):
     import numpy as np
     if isinstance(obj, np.generic):
