@@ -160,15 +160,81 @@ class Model:
             parent = frame_k
         return (q + np.pi) % (2 * np.pi) - np.pi
 
+    def _violation_layout(self) -> dict:
+        """Coordinate indices and constant link geometry for :meth:`constraint_violation` (built once)."""
+        lay = getattr(self, "_vlayout", None)
+        if lay is not None:
+            return lay
+        sd = self.mbs.systemData
+        n = len(self.arms)
+        nodes = [self.object_node] + [v.node for v in self.vehicles] + [nd for a in self.arms for nd in a.nodes]
+        ltg = np.array([sd.GetNodeLTGODE2(nd) for nd in nodes], dtype=int)
+        local = np.array([a.link_local_frames for a in self.arms])                       # (n,7,4,4)
+        d = np.asarray(self.dh.d, float)
+        a_ = np.asarray(self.dh.a, float)
+        child = local[:, :, :3, 3] - np.stack([a_, np.zeros(7), d], axis=1)[None]       # joint k in link k's body frame
+        frames = grasp_frames(self.parameters, n)
+        lay = {"ltg": ltg, "qref": np.asarray(sd.GetODE2Coordinates(configuration=exu.ConfigurationType.Reference)),
+               "n": n, "local_R": local[:, :, :3, :3], "local_p": local[:, :, :3, 3], "child": child,
+               "cog": np.array([v.cog_offset for v in self.vehicles]), "base_R": self.base_in_vehicle[:3, :3],
+               "base_p": self.base_in_vehicle[:3, 3], "grasp_R": frames[:, :3, :3], "grasp_p": frames[:, :3, 3]}
+        self._vlayout = lay
+        return lay
+
     def constraint_violation(self) -> dict:
         """Largest violation of the revolute joints and of the grasp welds at the current state.
 
         Returns a dict with ``'joint_position'`` [m], ``'joint_axis'`` [rad] (angle between the
         joint axes of the two sides), ``'grasp_position'`` [m] and ``'grasp_rotation'`` [rad].
+        Computed for all bodies at once from the coordinate vector (the node of every rigid body is
+        its reference point), the same quantities as reading every body pose one by one.
         """
+        L = self._violation_layout()
+        n = L["n"]
+        q = (L["qref"] + np.asarray(self.mbs.systemData.GetODE2Coordinates()))[L["ltg"]]      # (1+n+7n, 7)
+        ep = q[:, 3:7]
+        e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
+        R = np.empty((ep.shape[0], 3, 3))
+        R[:, 0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
+        R[:, 0, 1] = 2 * (e1 * e2 - e0 * e3)
+        R[:, 0, 2] = 2 * (e1 * e3 + e0 * e2)
+        R[:, 1, 0] = 2 * (e1 * e2 + e0 * e3)
+        R[:, 1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
+        R[:, 1, 2] = 2 * (e2 * e3 - e0 * e1)
+        R[:, 2, 0] = 2 * (e1 * e3 - e0 * e2)
+        R[:, 2, 1] = 2 * (e2 * e3 + e0 * e1)
+        R[:, 2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
+        p = q[:, :3]
+        R_obj, p_obj = R[0], p[0]
+        R_v, p_v = R[1:1 + n], p[1:1 + n] - np.einsum("nij,nj->ni", R[1:1 + n], L["cog"])
+        R_l, p_l = R[1 + n:].reshape(n, 7, 3, 3), p[1 + n:].reshape(n, 7, 3)
+        # DH frame k of each link (frame k in the world) and the parent frame of every joint
+        R_f = R_l @ L["local_R"]
+        p_f = np.einsum("nkij,nkj->nki", R_l, L["local_p"]) + p_l
+        R_par = np.empty((n, 7, 3, 3))
+        p_par = np.empty((n, 7, 3))
+        R_par[:, 0] = R_v @ L["base_R"]
+        p_par[:, 0] = R_v @ L["base_p"] + p_v
+        R_par[:, 1:] = R_f[:, :-1]
+        p_par[:, 1:] = p_f[:, :-1]
+        p_child = np.einsum("nkij,nkj->nki", R_l, L["child"]) + p_l
+        jp = float(np.max(np.linalg.norm(p_child - p_par, axis=-1)))
+        ja = float(np.max(np.linalg.norm(np.cross(R_l[..., :, 2], R_par[..., :, 2]), axis=-1)))
+        R_ee, p_ee = R_f[:, -1], p_f[:, -1]
+        R_g = R_obj[None] @ L["grasp_R"]
+        p_g = L["grasp_p"] @ R_obj.T + p_obj
+        gp = float(np.max(np.linalg.norm(p_ee - p_g, axis=-1)))
+        Rerr = np.transpose(R_g, (0, 2, 1)) @ R_ee
+        # |sin(angle)| from the skew part: exact to round-off for small errors
+        skew = np.stack([Rerr[:, 2, 1] - Rerr[:, 1, 2], Rerr[:, 0, 2] - Rerr[:, 2, 0], Rerr[:, 1, 0] - Rerr[:, 0, 1]], axis=1) / 2
+        gr = float(np.max(np.linalg.norm(skew, axis=-1)))
+        return {"joint_position": jp, "joint_axis": ja, "grasp_position": gp, "grasp_rotation": gr}
+
+    def constraint_violation_reference(self) -> dict:
+        """:meth:`constraint_violation` computed body by body from the solver's outputs (slow; for tests)."""
         jp = ja = gp = gr = 0.0
         T_obj = self.body_pose(self.object_body)
-        frames = grasp_frames(self.parameters)
+        frames = grasp_frames(self.parameters, len(self.arms))
         for i, a in enumerate(self.arms):
             parent = self.vehicle_pose(i) @ self.base_in_vehicle
             for k in range(7):
@@ -182,7 +248,6 @@ class Model:
             T_g = T_obj @ frames[i]
             gp = max(gp, float(np.linalg.norm(T_ee[:3, 3] - T_g[:3, 3])))
             Rerr = T_g[:3, :3].T @ T_ee[:3, :3]
-            # |sin(angle)| from the skew part: exact to round-off for small errors
             skew = np.array([Rerr[2, 1] - Rerr[1, 2], Rerr[0, 2] - Rerr[2, 0], Rerr[1, 0] - Rerr[0, 1]]) / 2
             gr = max(gr, float(np.linalg.norm(skew)))
         return {"joint_position": jp, "joint_axis": ja, "grasp_position": gp, "grasp_rotation": gr}
@@ -198,8 +263,8 @@ class Model:
     def set_thrust(self, i: int, force_body, torque_body) -> None:
         """Apply the thrusters' resultant on vehicle i (vehicle frame, about its origin)."""
         v = self.vehicles[i]
-        self.mbs.SetLoadParameter(v.thrust_force_load, "loadVector", [float(x) for x in force_body])
-        self.mbs.SetLoadParameter(v.thrust_torque_load, "loadVector", [float(x) for x in torque_body])
+        self.mbs.SetLoadParameter(v.thrust_force_load, "loadVector", np.asarray(force_body, float).tolist())
+        self.mbs.SetLoadParameter(v.thrust_torque_load, "loadVector", np.asarray(torque_body, float).tolist())
 
     def simulation_settings(self, end_time: float, step: float | None = None):
         """Solver settings of the project (generalized-alpha, EigenSparse, modified Newton)."""
@@ -313,10 +378,15 @@ def link_geometry(parameters, dh) -> tuple[np.ndarray, np.ndarray]:
     return lengths, centres
 
 
-def grasp_frames(parameters) -> np.ndarray:
-    """Grasp frames (4,4,4) of the end-effector in the object frame (``params/grasps.csv``)."""
+def grasp_frames(parameters, n_vehicles: int | None = None) -> np.ndarray:
+    """Grasp frames (m,4,4) of the end-effector in the object frame (``params/grasps.csv``).
+
+    With ``n_vehicles`` given: the frames of that layout, row k for vehicle k+1 (corners first,
+    then the long-face grasps of 6 or 8 vehicles); without: every grasp row of the table.
+    """
     g = parameters.grasps
-    return np.array([homogeneous(rpy_to_rotation(g.rpy[k]), g.position[k]) for k in range(len(g.position))])
+    rows = range(len(g.position)) if n_vehicles is None else g.rows(n_vehicles)
+    return np.array([homogeneous(rpy_to_rotation(g.rpy[k]), g.position[k]) for k in rows])
 
 
 def vehicle_half_spaces(parameters, T_world_object, T_obj_grasp):
@@ -579,7 +649,8 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
     parameters : study.parameters.Parameters
         Validated parameter tables (``study.load_parameters()``).
     n_vehicles : int
-        1 to 4; vehicle k grips grasp k of ``params/grasps.csv``.
+        1 to 4 (vehicle k grips corner grasp k of ``params/grasps.csv``), 6 or 8 (the corners and
+        the long-face grasps of that layout, :meth:`study.parameters.Grasps.rows`).
     hydrodynamics : bool
         False turns added mass, Coriolis-centripetal added-mass terms and damping off.
     hydrostatics : bool
@@ -599,9 +670,12 @@ def build_system(parameters, n_vehicles: int = 4, hydrodynamics: bool = True, hy
     Model
     """
     p = parameters
-    frames = grasp_frames(p)
-    if not (isinstance(n_vehicles, (int, np.integer)) and 1 <= n_vehicles <= len(frames)):
-        raise ValueError(f"build_system: argument 'n_vehicles' must be an integer in 1..{len(frames)}, got {n_vehicles!r}")
+    counts = p.grasps.vehicle_counts
+    if not (isinstance(n_vehicles, (int, np.integer)) and int(n_vehicles) in counts):
+        raise ValueError(f"build_system: argument 'n_vehicles' must be one of {list(counts)} (the vehicle counts "
+                         f"with a grasp layout in params/grasps.csv), got {n_vehicles!r}")
+    n_vehicles = int(n_vehicles)
+    frames = grasp_frames(p, n_vehicles)
     obj_pos = np.asarray(object_position, dtype=float)
     if obj_pos.shape != (3,) or not np.all(np.isfinite(obj_pos)):
         raise ValueError(f"build_system: argument 'object_position' must be 3 finite numbers, got {object_position!r}")

@@ -780,6 +780,7 @@ class ThrusterDynamics:
         if self.H is not None and self.H.shape != (6, tc.size):
             raise ValueError(f"ThrusterDynamics: H must be (6, {tc.size}), got {self.H.shape}")
         self.max_thrust = None if max_thrust is None else np.asarray(max_thrust, dtype=float)
+        self._h, self._a = None, None
         self.reset()
 
     def reset(self, thrust=None) -> None:
@@ -806,7 +807,9 @@ class ThrusterDynamics:
         cmd = np.asarray(command, dtype=float).reshape(self.time_constant.size)
         if self.max_thrust is not None:
             cmd = np.clip(cmd, -self.max_thrust, self.max_thrust)
-        a = np.exp(-h / self.time_constant)
+        if h != self._h:                 # the decay factors of the last step size, kept (a solver step is fixed)
+            self._h, self._a = h, np.exp(-h / self.time_constant)
+        a = self._a
         self.thrust = a * self.thrust + (1.0 - a) * cmd
         return self.thrust.copy()
 

@@ -375,7 +375,7 @@ def provenance(parameters=None, scenario=None, result=None, **extra) -> dict:
         pv.update({"scenario": scenario.name,
                    "scenario_file": str(path.relative_to(PROJ_ROOT)) if path.is_relative_to(PROJ_ROOT) else str(path),
                    "seed": scenario.seed, "estimation": scenario.estimation, "noise": scenario.noise,
-                   "scenario_duration_s": scenario.duration})
+                   "vehicles": getattr(scenario, "vehicles", 4), "scenario_duration_s": scenario.duration})
         overrides = getattr(scenario, "overrides", None)
         if overrides:
             pv["scenario_overrides"] = dict(overrides)

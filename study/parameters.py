@@ -94,7 +94,17 @@ OVERRIDE_DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 OVERRIDE_FILE = "hydro_overrides.csv"
 
 N_JOINTS = 7
-N_GRASPS = 4
+#: Grasp rows of ``grasps.csv``: g1-g4 the corners (every vehicle count uses them first),
+#: g5-g10 points on the long faces for 6 and 8 vehicles (see :data:`GRASP_LAYOUT_SLOTS`).
+N_GRASPS = 10
+#: Vehicle counts with a grasp layout beyond the four corners, and the vehicles (5..n) whose grasp
+#: row ``grasps.csv`` names with the symbol ``n{n}_v{k}``. Counts 1-4 use g1..gn.
+GRASP_LAYOUT_SLOTS = {6: (5, 6), 8: (5, 6, 7, 8)}
+#: The paper's swarm (sec. 4): four I-AUVs at the object's corners g1-g4. The thrust-margin check
+#: refers to it (more vehicles only raise the margin; fewer are a scenario's choice).
+N_PAPER_VEHICLES = 4
+#: Largest vehicle count with a grasp layout.
+MAX_VEHICLES = max(GRASP_LAYOUT_SLOTS)
 N_THRUSTERS = 8
 #: Relative tolerance of the check R2 == 2 R (Table 1).
 R2_TOLERANCE = 1e-12
@@ -217,6 +227,9 @@ def _build_schema() -> dict[str, _TableSchema]:
         grasps.update(_xyz(f"g{k}_", "m", "finite"))
         for ang in ("roll", "pitch", "yaw"):
             grasps[f"g{k}_{ang}"] = _s("pi rad", "finite")
+    for n, slots in GRASP_LAYOUT_SLOTS.items():
+        for k in slots:
+            grasps[f"n{n}_v{k}"] = _s("1", "pos_int")
 
     thrusters: dict[str, _Spec] = {}
     for k in range(1, N_THRUSTERS + 1):
@@ -370,7 +383,8 @@ BOUNDS: Mapping[str, Mapping[str, tuple[float, float, str]]] = {
         r"k[pid]_.*": (0.0, _GAIN_CAP, "gains above 1e7 are typos at this model's masses and inertias"),
     },
     "network.csv": {
-        "usbl_vehicle": (1.0, float(N_GRASPS), "1-based number of one of the 4 vehicles (one per grasp)"),
+        "usbl_vehicle": (1.0, float(MAX_VEHICLES), f"1-based number of a vehicle (at most {MAX_VEHICLES}, the "
+                         "largest count with a grasp layout; the network checks it against the scenario's count)"),
         "sound_speed": (1400.0, 1600.0, "sound in sea water travels at 1450-1550 m/s"),
         "packet_loss": (0.0, 0.999, "a probability below 1 (1 would cut every link)"),
         r".*_period": (0.01, 3600.0, "message periods between 10 ms and 1 h"),
@@ -641,24 +655,42 @@ class Grasps:
     """End-effector grasp frames in the object frame (``grasps.csv``, assumed).
 
     The paper places the four I-AUVs at the four corners of the object (Section
-    4); the frames themselves are assumed. Row k-1 belongs to vehicle k.
+    4); the frames themselves are assumed. Rows 0-3 are the corners, used by
+    vehicles 1-4 whatever their number; rows 4-9 lie on the long faces and serve
+    6 and 8 vehicles through :attr:`layout`.
 
     Attributes
     ----------
-    position : numpy.ndarray, shape (4, 3)
+    position : numpy.ndarray, shape (10, 3)
         Grasp frame origins in the object frame, m.
-    rpy : numpy.ndarray, shape (4, 3)
+    rpy : numpy.ndarray, shape (10, 3)
         Roll, pitch, yaw of the grasp frames relative to the object frame, rad
         (ZYX).
+    layout : mapping n -> tuple of 0-based rows, one per vehicle (n in 6, 8).
     """
 
     position: np.ndarray
     rpy: np.ndarray
+    layout: Mapping[int, tuple] = field(default_factory=dict)
 
     @property
     def rotation(self) -> np.ndarray:
-        """Rotation matrices grasp frame -> object frame, shape (4, 3, 3)."""
-        return _ro(np.stack([rpy_to_matrix(r) for r in self.rpy]), (N_GRASPS, 3, 3))
+        """Rotation matrices grasp frame -> object frame, shape (10, 3, 3)."""
+        return _ro(np.stack([rpy_to_matrix(r) for r in self.rpy]), (len(self.rpy), 3, 3))
+
+    @property
+    def vehicle_counts(self) -> tuple:
+        """The vehicle counts that have a grasp layout: 1-4 and those of :attr:`layout`."""
+        return tuple(range(1, 5)) + tuple(sorted(self.layout))
+
+    def rows(self, n_vehicles: int) -> tuple:
+        """0-based grasp rows of vehicles 1..n (vehicle k grips row ``rows(n)[k-1]``)."""
+        if n_vehicles in self.layout:
+            return tuple(self.layout[n_vehicles])
+        if isinstance(n_vehicles, (int, np.integer)) and 1 <= n_vehicles <= 4:
+            return tuple(range(int(n_vehicles)))
+        raise ValueError(f"no grasp layout for {n_vehicles!r} vehicles in grasps.csv: "
+                         f"vehicle counts with a layout are {list(self.vehicle_counts)}")
 
 
 #: Object construction presets of ``object_mass_properties.csv`` (symbol ``construction``).
@@ -1349,6 +1381,19 @@ def _cross_check(v: dict[str, dict[str, float]], rows: dict[str, dict[str, int]]
                          f"grasp {k} at {r.tolist()} m lies outside the object envelope of "
                          f"{paths['object'].name} (half sizes {half.tolist()} m)", f"g{k}")
 
+    if ok("grasps"):
+        for n, slots in GRASP_LAYOUT_SLOTS.items():
+            picked = [int(v["grasps"][f"n{n}_v{k}"]) for k in slots]
+            for k, row in zip(slots, picked):
+                if not 5 <= row <= N_GRASPS:
+                    errs.add(paths["grasps"], rows["grasps"][f"n{n}_v{k}"],
+                             f"vehicle {k} of the {n}-vehicle layout names grasp {row}: expected one of "
+                             f"the long-face grasps 5..{N_GRASPS} (1-4 are the corners, always used)", f"n{n}_v{k}")
+            if len(set(picked)) != len(picked):
+                errs.add(paths["grasps"], rows["grasps"][f"n{n}_v{slots[0]}"],
+                         f"the {n}-vehicle layout names grasp rows {picked}: each grasp at most once",
+                         f"n{n}_v{slots[0]}")
+
     if ok("object", "object_mass") and has("environment", "rho_w"):
         _check_object(v, rows, paths, errs, derived)
 
@@ -1426,7 +1471,9 @@ def _assemble(v: dict[str, dict[str, float]], derived: dict[str, np.ndarray]) ->
             position=_ro([[g[f"g{k}_{c}"] for c in "xyz"] for k in range(1, N_GRASPS + 1)],
                          (N_GRASPS, 3)),
             rpy=_ro([[g[f"g{k}_{a}"] for a in ("roll", "pitch", "yaw")]
-                     for k in range(1, N_GRASPS + 1)], (N_GRASPS, 3))),
+                     for k in range(1, N_GRASPS + 1)], (N_GRASPS, 3)),
+            layout={n: tuple(range(4)) + tuple(int(g[f"n{n}_v{k}"]) - 1 for k in slots)
+                    for n, slots in GRASP_LAYOUT_SLOTS.items()}),
         "object_mass": ObjectMassProperties(
             **{k: v["object_mass"][k] for k in v["object_mass"] if k != "construction"},
             construction=int(v["object_mass"]["construction"]),
@@ -1684,16 +1731,17 @@ def _check_derived(p: Parameters, rows, paths, overridden=()) -> None:
     if vol is not None:
         w_obj = p.object_mass.weight_in_water(rho, g)                    # > 0 sinks
         w_veh = (1.0 - p.vehicle_mass.trim_ratio) * m_total * g          # > 0 sinks
-        load = w_obj + N_GRASPS * w_veh
+        n = N_PAPER_VEHICLES
+        load = w_obj + n * w_veh
         direction = [0, 0, -1 if load > 0 else 1, 0, 0, 0]               # NED: up is -z
-        capacity = N_GRASPS * max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, direction)
+        capacity = n * max_pure_wrench(p.thrusters.H, p.thrusters.max_thrust, direction)
         if abs(load) > 0 and capacity < MIN_THRUST_MARGIN * abs(load):
             key = "box_density_ratio" if p.object_mass.construction == 1 else "frame_member_wall"
             errs.add(paths["object_mass"], rows["object_mass"][key],
-                     f"thrust margin {capacity / abs(load):.3g}: the {N_GRASPS} vehicles' pure heave thrust "
+                     f"thrust margin {capacity / abs(load):.3g}: the {n} vehicles' pure heave thrust "
                      f"({capacity:.4g} N, {paths['thrusters'].name}) must be at least {MIN_THRUST_MARGIN:g} x "
                      f"the static vertical load {abs(load):.4g} N (object weight in water {w_obj:.4g} N + "
-                     f"{N_GRASPS} x I-AUV net weight {w_veh:.4g} N)", key)
+                     f"{n} x I-AUV net weight {w_veh:.4g} N)", key)
     errs.raise_if_any()
 
 

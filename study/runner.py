@@ -150,7 +150,7 @@ def control_instant(mbs, state: dict, dt: float) -> float | None:
     return t
 
 
-def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float | None = None,
+def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, duration: float | None = None,
                  progress: bool = False, raise_on_failure: bool = False) -> RunResult:
     """Run a named scenario (or a :class:`Scenario`) and return its stored results.
 
@@ -158,7 +158,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
     ----------
     scenario : str, path or Scenario
     parameters : Parameters, optional (default ``load_parameters()``)
-    n_vehicles : int
+    n_vehicles : int, optional; overrides the scenario's number of vehicles (``vehicles``, default 4).
     duration : float, optional; overrides the scenario's duration [s].
     progress : bool; print a progress line (simulated time, estimated time left) to stderr.
     raise_on_failure : bool; raise :class:`SimulationDiverged` (with the partial result) on divergence.
@@ -167,6 +167,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int = 4, duration: float
     if duration is not None:
         duration = check_duration(duration, "run_scenario(duration)")
     p = load_parameters() if parameters is None else parameters
+    n_vehicles = sc.vehicles if n_vehicles is None else int(n_vehicles)
     world = World(p, sc, n_vehicles=n_vehicles)
     model = world.model
     T = float(sc.duration if duration is None else duration)

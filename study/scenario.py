@@ -15,6 +15,7 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     estimation = "decentralized" # or "ideal" (true distance vectors, paper sec. 2.2 comparison)
     noise = true                 # false: every sensor noiseless (SensorParameters.noiseless())
     object_environment = false   # true: the agents add the Object-Environment layer (sec. 2.1.4)
+    vehicles = 4                 # number of I-AUVs (optional, default 4): 1-4, 6 or 8 (grasp layouts)
 
     [object]
     position = [x, y, z]
@@ -57,6 +58,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from study.exits import InputError
+from study.parameters import GRASP_LAYOUT_SLOTS
 from study.paths import SCENARIOS_DIR
 
 
@@ -111,6 +113,7 @@ class Scenario:
     path: Path
     overrides: Mapping[str, Any] = field(default_factory=dict)   # dotted key path -> value applied at load
     object_environment: bool = False                             # the agents add the sec. 2.1.4 layer
+    vehicles: int = 4                #: number of I-AUVs (a count with a grasp layout in params/grasps.csv)
 
 
 # --------------------------------------------------------------------------- bounds
@@ -118,8 +121,8 @@ class Scenario:
 # params/); they reject inputs that cannot simulate meaningfully, each with its reason.
 
 #: Longest simulated time [s]. The time series is preallocated at the control rate (192 float columns
-#: with the paper's two obstacles, Delta t = 0.1 s: 6 h is 216 000 rows, about 0.33 GB); the paper's
-#: mission takes 520 s.
+#: with the paper's four vehicles and two obstacles, Delta t = 0.1 s: 6 h is 216 000 rows, about
+#: 0.33 GB; 372 columns, about 0.64 GB, with 8 vehicles); the paper's mission takes 520 s.
 MAX_DURATION_S = 21600.0
 #: Largest |x|, |y| of any position [m]: the acoustic positioning of the paper (USBL, modems) works
 #: over a few km; beyond 10 km the scenario is a typo.
@@ -138,6 +141,9 @@ MAX_SEED = 2 ** 63 - 1
 #: Plain identifier: scenario names become folder names under reports/.
 NAME_PATTERN = re.compile(r"[a-z][a-z0-9_]*")
 ESTIMATION_MODES = ("decentralized", "ideal")
+#: Vehicle counts a scenario may ask for: those with a grasp layout in params/grasps.csv, the corners
+#: g1..gn for 1-4 and the layouts of :data:`study.parameters.GRASP_LAYOUT_SLOTS` (6 and 8).
+VEHICLE_COUNTS = tuple(range(1, 5)) + tuple(sorted(GRASP_LAYOUT_SLOTS))
 
 
 # --------------------------------------------------------------------------- schema
@@ -165,6 +171,8 @@ SCHEMA: Mapping[str, _Key] = {
     "estimation": _Key("str", required=False, default="decentralized", choices=ESTIMATION_MODES),
     "noise": _Key("bool", required=False, default=True, text="true or false"),
     "object_environment": _Key("bool", required=False, default=False, text="true or false"),
+    "vehicles": _Key("int", required=False, default=4, choices=VEHICLE_COUNTS,
+                     text="number of I-AUVs: a count with a grasp layout in params/grasps.csv"),
     "object": _Key("table", children={
         "position": _POS,
         "yaw": _Key("number", required=False, default=0.0, lo=-2 * math.pi, hi=2 * math.pi, text="rad"),
@@ -241,7 +249,7 @@ class _Checker:
     @staticmethod
     def expected(spec: _Key) -> str:
         if spec.kind in ("number", "int") and spec.choices:
-            return f"one of {list(spec.choices)}"
+            return f"one of {list(spec.choices)}" + (f" ({spec.text})" if spec.text else "")
         if spec.kind in ("number", "int"):
             fmt = (lambda x: str(int(x))) if spec.kind == "int" else (lambda x: f"{x:g}")
             lo = "" if spec.lo is None else f"{fmt(spec.lo)} {'<' if spec.lo_open else '<='} "
@@ -286,7 +294,7 @@ class _Checker:
         elif not _is_number(v):
             self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
         if spec.choices and v not in spec.choices:
-            self.fail(where, f"expected one of {list(spec.choices)}, got {v!r}")
+            self.fail(where, f"expected {self.expected(spec)}, got {v!r}")
         lo_bad = spec.lo is not None and (v <= spec.lo if spec.lo_open else v < spec.lo)
         hi_bad = spec.hi is not None and v > spec.hi
         if lo_bad or hi_bad:
@@ -447,7 +455,7 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         trajectory=Trajectory(tr["start"], tr["end"], tr["speed"], tr["t_start"]),
         surface_offset=sv["offset"],
         obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
-        path=path, overrides=applied, object_environment=v["object_environment"])
+        path=path, overrides=applied, object_environment=v["object_environment"], vehicles=v["vehicles"])
 
 
 def _check_geometry(chk: _Checker, v: dict) -> None:

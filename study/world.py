@@ -57,9 +57,10 @@ class World:
         self.obstacle_radii = np.array([o.radius for o in scenario.obstacles])
         self.thrusters = [ThrusterDynamics(p.thrusters.time_constant, self.dt) for _ in range(n_vehicles)]
         self.commands = [np.zeros(p.thrusters.H.shape[1]) for _ in range(n_vehicles)]
+        self._H = p.thrusters.H              # a computed property: read once, not at every solver step
 
         w_obj = p.object_mass.weight_in_water(rho, g)
-        frames = grasp_frames(p)
+        frames = grasp_frames(p, n_vehicles)
         gains = PotentialGains.from_parameters(p)
         self.agents = []
         for i in range(n_vehicles):
@@ -147,7 +148,7 @@ class World:
 
     def advance_thrusters(self, h: float) -> None:
         """Advance the first-order thruster dynamics over one solver step and apply the wrench."""
-        H = self.p.thrusters.H
+        H = self._H
         for i, dyn in enumerate(self.thrusters):
             S = dyn.step(self.commands[i], h)
             w = H @ S

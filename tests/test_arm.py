@@ -299,3 +299,16 @@ def test_solve_grasp_configuration_reports_infeasibility(paper_dh):
     with pytest.raises(ValueError, match=r"\(b\) workspace band|\(c\) half-space"):
         solve_grasp_configuration(T_wg, T_VEHICLE_BASE, paper_dh, WS_MIN, WS_MAX,
                                   half_spaces=[((0, 1, 0), 7.0)], n_refine=1)
+
+
+def test_log_so3_matches_scipy_at_every_angle():
+    """The plain-float rotation vector equals scipy's (Rotation.from_matrix().as_rotvec()) to round-off."""
+    from scipy.spatial.transform import Rotation
+    from mbs_models.arm import _log_so3
+    vecs = list(Rotation.random(300, random_state=3).as_rotvec())
+    vecs += [np.array(v, float) for v in ([0, 0, 0], [1e-9, 0, 0], [2e-4, -1e-4, 3e-5],
+                                          [np.pi - 1e-9, 0, 0], [0, np.pi - 1e-6, 0], [0, 0, 3.0])]
+    for v in vecs:
+        R = Rotation.from_rotvec(v).as_matrix()
+        np.testing.assert_allclose(_log_so3(R), Rotation.from_matrix(R).as_rotvec(), atol=1e-12,
+                                   err_msg=f"rotation vector of exp({v})")

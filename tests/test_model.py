@@ -258,3 +258,14 @@ def test_hydro_override_table_replaces_derived_coefficients(params, tmp_path):
     model = build_system(p2, n_vehicles=1)
     k = model.hydro_bodies.index(("object", 0))
     assert model.hydro.added_mass[k, 2] == 1234.5, "override did not reach the multibody"
+
+
+def test_vectorised_constraint_violation_equals_body_by_body(params):
+    """constraint_violation (all bodies at once from the coordinates) equals the per-body reading."""
+    import exudyn as exu
+    from mbs_models import build_system
+    m = build_system(params, n_vehicles=2)
+    exu.SolveDynamic(m.mbs, m.simulation_settings(0.2))
+    a, b = m.constraint_violation(), m.constraint_violation_reference()
+    for key in b:
+        assert abs(a[key] - b[key]) <= 1e-14 + 1e-9 * abs(b[key]), f"constraint_violation[{key!r}]: {a[key]} vs {b[key]}"

@@ -89,8 +89,8 @@ def test_assumed_tables_shapes(params):
     assert params.vehicle_mass.r_G.tolist() == [0.0, 0.0, 0.02]
     assert params.arm_mounting.base_position.tolist() == [0.4, 0.0, 0.2]
     assert params.arm_mounting.base_rpy.tolist() == [0.0, 0.0, 0.0]
-    assert params.grasps.position.shape == (4, 3) and params.grasps.rpy.shape == (4, 3)
-    assert params.grasps.rpy[:, 0].tolist() == [PI / 2, PI / 2, -PI / 2, -PI / 2]
+    assert params.grasps.position.shape == (10, 3) and params.grasps.rpy.shape == (10, 3)
+    assert params.grasps.rpy[:4, 0].tolist() == [PI / 2, PI / 2, -PI / 2, -PI / 2]
     assert params.hydro_overrides == ()
     # open frame (default construction): 12 sealed steel tubes, D = 0.2 m, wall 7 mm, 24.6 m in all
     assert params.object_mass.construction == 2
@@ -102,8 +102,42 @@ def test_assumed_tables_shapes(params):
 
 def test_grasp_approach_axis_points_into_end_face(params):
     g = params.grasps
-    approach = g.rotation[:, :, 2]  # end-effector z axis in the object frame
-    np.testing.assert_allclose(approach, -np.sign(g.position[:, [1]]) * [[0, 1, 0]], atol=1e-15)
+    approach = g.rotation[:4, :, 2]  # end-effector z axis in the object frame (the four corners)
+    np.testing.assert_allclose(approach, -np.sign(g.position[:4, [1]]) * [[0, 1, 0]], atol=1e-15)
+
+
+def test_long_face_grasps_lie_on_the_long_faces_and_point_into_them(params):
+    """Grasps 5-10 (6 and 8 vehicles) sit on the x = +-length/2 faces, approach axis into the face,
+    end-effector y axis vertical as at the corners."""
+    g = params.grasps
+    half_length = params.object.length / 2
+    np.testing.assert_allclose(np.abs(g.position[4:, 0]), half_length, atol=1e-12,
+                               err_msg="long-face grasp x: on the face")
+    np.testing.assert_allclose(g.rotation[4:, :, 2], -np.sign(g.position[4:, [0]]) * [[1, 0, 0]], atol=1e-15,
+                               err_msg="long-face grasp approach axis")
+    np.testing.assert_allclose(np.abs(g.rotation[:, 2, 1]), 1.0, atol=1e-15,
+                               err_msg="every grasp frame: end-effector y axis vertical")
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6, 8])
+def test_grasp_layout_for_n_vehicles(params, n):
+    """Corners first, then distinct long-face grasps; layouts symmetric about the object's centre."""
+    rows = params.grasps.rows(n)
+    assert len(rows) == n and len(set(rows)) == n, f"layout of {n} vehicles: rows {rows}"
+    assert rows[:min(n, 4)] == tuple(range(min(n, 4))), f"layout of {n}: vehicles 1-4 keep the corners"
+    if n in (4, 6, 8):
+        pos = params.grasps.position[list(rows)]
+        np.testing.assert_allclose(pos.mean(axis=0), 0.0, atol=1e-12,
+                                   err_msg=f"layout of {n}: grasp centroid at the object centre")
+        # point symmetry: every grasp has its mirror through the centre in the layout
+        for r in pos:
+            assert np.min(np.linalg.norm(pos + r, axis=1)) < 1e-12, f"layout of {n}: no mirror of grasp at {r}"
+
+
+@pytest.mark.parametrize("n", [0, 5, 7, 9])
+def test_no_grasp_layout_names_the_counts_that_exist(params, n):
+    with pytest.raises(ValueError, match="vehicle counts with a layout"):
+        params.grasps.rows(n)
 
 
 def test_thruster_matrix(params):
