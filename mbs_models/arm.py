@@ -389,15 +389,23 @@ def manipulability_gradient(q, dh: DHTable, *, method: str = "analytic",
     if method != "analytic":
         raise ValueError(f"unknown method {method!r}; use 'analytic' or 'central'")
     T = link_transforms(q, dh)
-    J = _jacobian_from_transforms(T)
+    return manipulability_and_gradient(T, _jacobian_from_transforms(T))[1]
+
+
+def manipulability_and_gradient(T: np.ndarray, J: np.ndarray) -> tuple[float, np.ndarray]:
+    """``w`` (eq. 36) and its analytic gradient from the link transforms ``T`` (8,4,4) and ``J``.
+
+    The same arithmetic as :func:`manipulability` and :func:`manipulability_gradient`
+    (``method="analytic"``), for callers that already hold ``T = link_transforms(q)``.
+    """
     A = J @ J.T
     det = np.linalg.det(A)
     if det <= 0.0:
-        return np.zeros(N_JOINTS)
+        return 0.0, np.zeros(N_JOINTS)
     w = np.sqrt(det)
     B = np.linalg.solve(A, J)  # (J J^T)^-1 J
     dJ = _jacobian_derivatives(T)
-    return w * np.einsum("ij,kij->k", B, dJ)
+    return float(w), w * np.einsum("ij,kij->k", B, dJ)
 
 
 def damped_pseudoinverse(J, k: float) -> np.ndarray:

@@ -85,9 +85,12 @@ from mbs_models.arm import (
     damped_pseudoinverse,
     forward_kinematics,
     geometric_jacobian,
+    link_transforms,
     manipulability,
+    manipulability_and_gradient,
     manipulability_gradient,
     pose_error,
+    _jacobian_from_transforms,
 )
 
 __all__ = [
@@ -921,16 +924,18 @@ class ArmController:
         """
         p = self.params
         q = np.asarray(q, dtype=float).reshape(N_JOINTS)
-        J = geometric_jacobian(q, self.dh)
-        self.error = pose_error(forward_kinematics(q, self.dh), T_des)
+        T = link_transforms(q, self.dh)              # once: kinematics, Jacobian and manipulability share it
+        J = _jacobian_from_transforms(T)
+        self.error = pose_error(T[-1], T_des)
         v = p.clik_gain * self.error
         if v_des is not None:
             v = v + np.asarray(v_des, dtype=float).reshape(6)
         J_star = damped_pseudoinverse(J, p.clik_damping)
         qdot = J_star @ v
-        self.w = manipulability(q, self.dh)
+        w, grad_w = manipulability_and_gradient(T, J)
+        self.w = w
         if p.clik_k0 > 0:
-            qdot0 = p.clik_k0 * manipulability_gradient(q, self.dh)
+            qdot0 = p.clik_k0 * grad_w
             if self.nullspace == "exact":
                 Vt = np.linalg.svd(J)[2]
                 Nk = Vt[6:].T
