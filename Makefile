@@ -6,7 +6,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: help install test test-fast bench run reproduce params scenarios sweep analyze bench-sweeps report clean
+.PHONY: help install test test-fast bench stepcheck run reproduce params scenarios sweep analyze bench-sweeps report clean
 
 # Optional arguments passed through to the CLI: SCENARIO=NAME|FILE, DURATION=SECONDS, PARAMS=FOLDER (relative to this folder).
 # Exit status: a failing command makes make stop with its own status 2 ("Error N" names the command's
@@ -33,6 +33,9 @@ test-fast: $(STAMP) ## run the tests without the multibody simulations marked sl
 
 bench: $(STAMP) ## benchmark: core model and full scenario [SCENARIO=paper] with its split -> reports/bench/core.json, scenario.json
 	$(PY) -m study bench $(ARGS) $(if $(DURATION),--duration $(DURATION))
+
+stepcheck: $(STAMP) ## the solver step against h/2 and h/4 on the paper scenario [SCENARIO, DURATION, PARAMS] (3 full runs) -> reports/stepcheck/summary.json
+	$(PY) -m study stepcheck $(ARGS) $(if $(DURATION),--duration $(DURATION))
 
 run: $(STAMP) ## run one scenario: make run SCENARIO=hold [DURATION=5] -> reports/runs/SCENARIO[-5s]/
 	$(PY) -m study run --scenario $(or $(SCENARIO),hold) $(if $(DURATION),--duration $(DURATION)) $(if $(PARAMS),--params $(PARAMS))

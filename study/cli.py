@@ -6,6 +6,7 @@ params     validate the parameter tables (and optionally a scenario) and print t
 scenarios  list the scenarios with their one-line descriptions
 bench      speed benchmarks: core model and full paper scenario (reports/bench/core.json, scenario.json)
 run        run a scenario and store its time series (reports/runs/NAME/)
+stepcheck  the solver step against h/2 and h/4 on a scenario (writes reports/stepcheck/summary.json)
 reproduce  the main job: a scenario end to end (default 'paper'): time series, metrics.json, figures
 sweep      run (or resume) a study of params/studies/NAME.toml -> reports/studies/NAME/
 analyze    indices, figures and findings of a study from its stored results -> reports/studies/NAME/analysis/
@@ -161,6 +162,23 @@ def _cmd_run(args) -> int:
     return exits.EXIT_OK
 
 
+def _cmd_stepcheck(args) -> int:
+    from study import stepcheck
+    p, sc = load_common(args)
+    summary = stepcheck.run(sc, step=args.step, duration=args.duration, parameters=p)
+    return exits.EXIT_OK if summary["passed"] else exits.EXIT_FAILED
+
+
+def _step(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number: expected a solver step in s, 0 < h <= 1")
+    if not math.isfinite(value) or not 0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text!r} out of range: expected a finite solver step in s, 0 < h <= 1")
+    return value
+
+
 def _cmd_reproduce(args) -> int:
     from study import reproduce
     p, sc = load_common(args)
@@ -214,6 +232,18 @@ def build_parser() -> argparse.ArgumentParser:
     add_scenario_option(su, "hold")
     add_duration_option(su)
     su.set_defaults(func=_cmd_run)
+
+    sk = sub.add_parser("stepcheck", help="the solver step h against h/2 and h/4: trajectories within 1 cm, "
+                        "every metric within its tolerance (exit 1 if not) -> reports/stepcheck/",
+                        epilog=EXIT_CODES_HELP)
+    add_params_option(sk)
+    add_scenario_option(sk, "paper")
+    add_duration_option(sk, None, "simulated time instead of the scenario's; anything but the full paper "
+                        "scenario at the tables' step goes to reports/stepchecks/NAME[-<d>s][-h<step>s]/")
+    sk.add_argument("--step", metavar="SECONDS", type=_step, default=None,
+                    help="solver step h to check, in s (default: the step of params/simulation.csv); it must "
+                         "divide the control period, as the table's step must")
+    sk.set_defaults(func=_cmd_stepcheck)
 
     sr = sub.add_parser("reproduce", help="a scenario end to end: time series, metrics, figures (default: paper "
                         "-> reports/paper/, reports/figures/)", epilog=EXIT_CODES_HELP)

@@ -27,7 +27,8 @@ RUNS_DIR = REPORTS_DIR / "runs"            # `run`: one folder per scenario (and
 REPRODUCE_DIR = REPORTS_DIR / "reproduce"  # `reproduce` of any other scenario, or of a changed duration
 BENCH_DIR = REPORTS_DIR / "bench"
 STUDIES_DIR = REPORTS_DIR / "studies"
-STEPCHECK_DIR = REPORTS_DIR / "stepcheck"
+STEPCHECK_DIR = REPORTS_DIR / "stepcheck"       # the paper scenario at the project's step, full length
+STEPCHECKS_DIR = REPORTS_DIR / "stepchecks"     # any other step check (scenario, duration or step)
 REPORT_PDF = REPORTS_DIR / "report.pdf"
 
 
@@ -39,6 +40,19 @@ def duration_tag(duration: float) -> str:
 def run_dir(name: str, duration: float | None = None) -> Path:
     """Output folder of ``run``: ``runs/NAME/`` for the scenario's own duration, else ``runs/NAME-<d>s/``."""
     return RUNS_DIR / (name if duration is None else name + duration_tag(duration))
+
+
+def stepcheck_dir(name: str, duration: float | None = None, step: float | None = None) -> Path:
+    """Output folder of ``stepcheck``.
+
+    Only the paper scenario over its full duration at the step of ``params/simulation.csv`` writes
+    ``stepcheck/`` (the step-size evidence the report cites); any other scenario, duration or step
+    writes ``stepchecks/NAME[-<d>s][-h<step>s]/``.
+    """
+    if name == "paper" and duration is None and step is None:
+        return STEPCHECK_DIR
+    return STEPCHECKS_DIR / (name + ("" if duration is None else duration_tag(duration))
+                             + ("" if step is None else f"-h{step:g}s"))
 
 
 def reproduce_dirs(name: str, duration: float | None = None) -> tuple[Path, Path]:

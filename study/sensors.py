@@ -880,7 +880,7 @@ class MahonyFilter:
         if na > 0 and self.w_acc > 0:
             v = -a / na
             v_hat = R[2]  # R^T [0, 0, 1]
-            omega += self.w_acc * np.cross(v, v_hat)
+            omega += self.w_acc * _cross3(v, v_hat)
         if mag is not None and self.w_mag > 0:
             m = np.asarray(mag, dtype=float).reshape(3)
             nm = np.linalg.norm(m)
@@ -892,7 +892,7 @@ class MahonyFilter:
                     h = R @ v
                     ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
                 v_hat = R.T @ ref
-                omega += self.w_mag * np.cross(v, v_hat)
+                omega += self.w_mag * _cross3(v, v_hat)
         return omega
 
     def update(self, gyro, acc, mag, dt: float) -> Attitude:
@@ -1208,13 +1208,20 @@ class Echosounder:
         return out
 
 
+def _cross3(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors in plain floats (np.cross costs ~20x more on one pair)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Two unit vectors completing the unit vector ``u`` to an orthonormal basis."""
     helper = np.zeros(3)
     helper[int(np.argmin(np.abs(u)))] = 1.0
-    e1 = np.cross(u, helper)
-    e1 /= np.linalg.norm(e1)
-    return e1, np.cross(u, e1)
+    e1 = _cross3(u, helper)
+    e1 /= math.sqrt(float(e1 @ e1))
+    return e1, _cross3(u, e1)
 
 
 # --------------------------------------------------------------------------- encoders

@@ -1,0 +1,61 @@
+"""Tolerances of the paper's claims (sec. 4.1) and of the step-size check, defined once.
+
+``tests/test_paper.py`` judges the reproduced run with the claim limits below; the step-size check
+(``python -m study stepcheck``) judges whether halving the solver step changes a metric by more than
+its agreement tolerance. Every agreement tolerance is a tenth of the claim limit that judges the same
+metric (so no step change within tolerance can move a value across a claim's limit unless it already
+lies within 10 % of it), or, for metrics without a claim, the quantity's own resolution given beside it.
+"""
+from __future__ import annotations
+
+# -- claim limits (tests/test_paper.py) ----------------------------------------------------------
+#: "Formation nearly constant": inter-vehicle distance deviation below this fraction of the shortest
+#: initial distance (2.1 m -> 6 cm separates servo compliance from a formation that opens or closes).
+FORMATION_DEVIATION_FRACTION = 0.03
+#: "Collision force nearly zero": below this fraction of the mean swarm force on vehicle 1.
+COLLISION_FORCE_FRACTION = 0.01
+#: "Polygon force quite constant": coefficient of variation below this.
+POLYGON_FORCE_CV_MAX = 0.10
+#: A measurable bend of the path near each obstacle [m].
+LATERAL_DEVIATION_MIN = 0.3
+#: Smooth transport: largest vehicle acceleration while moving [m/s^2] and largest roll/pitch [rad].
+MAX_ACCELERATION = 0.1
+MAX_TILT = 0.1
+#: Rigid grasps: largest weld violation [m or rad].
+MAX_GRASP_VIOLATION = 1e-8
+#: Estimation accuracy [m]: neighbour vectors (rms, max) and world position (rms).
+NEIGHBOUR_RMS_MAX = 0.02
+NEIGHBOUR_MAX_MAX = 0.2
+WORLD_POSITION_RMS_MAX = 0.3
+
+# -- agreement between two runs of one scenario at different solver steps ------------------------
+#: Trajectories of the object and of every vehicle [m] (the [speed] issue: 1 cm over the whole run).
+TRAJECTORY_AGREEMENT = 0.01
+
+#: metric name -> (absolute tolerance applied to every numeric leaf of the metric, reason).
+METRIC_AGREEMENT = {
+    "final_distance_to_gd": (TRAJECTORY_AGREEMENT, "a position: the trajectory tolerance"),
+    "max_inter_vehicle_distance_deviation": (0.1 * FORMATION_DEVIATION_FRACTION * 2.0,
+                                             "a tenth of the formation limit at d_c = 2 m"),
+    "min_vehicle_vehicle_distance": (TRAJECTORY_AGREEMENT, "a position difference: the trajectory tolerance"),
+    "min_vehicle_obstacle_clearance": (TRAJECTORY_AGREEMENT, "a position difference: the trajectory tolerance"),
+    "min_hull_obstacle_clearance": (TRAJECTORY_AGREEMENT, "a position difference: the trajectory tolerance"),
+    "min_object_obstacle_clearance": (TRAJECTORY_AGREEMENT, "a position difference: the trajectory tolerance"),
+    "max_lateral_deviation_near_obstacle": (0.1 * LATERAL_DEVIATION_MIN, "a tenth of the bend claim's limit"),
+    "max_grasp_violation": (0.1 * MAX_GRASP_VIOLATION, "a tenth of the rigid-grasp limit"),
+    "max_ws_force": (0.0, "the claim is exactly zero"),
+    "max_racoll_force": (0.0, "the claim is exactly zero"),
+    "max_collisions_force": (0.1, "N: a tenth of the nearly-zero limit (1 % of a swarm force of about 10 N)"),
+    "vehicle1_force_share": (0.01, "a share: one percentage point"),
+    "vehicle1_mean_force": (0.1, "N: 1 % of a swarm force of about 10 N"),
+    "force_share_by_vehicle": (0.01, "a share: one percentage point"),
+    "polygon_force_cv": (0.1 * POLYGON_FORCE_CV_MAX, "a tenth of the constancy limit"),
+    "max_roll_pitch": (0.1 * MAX_TILT, "a tenth of the tilt limit"),
+    "max_vehicle_acceleration": (0.1 * MAX_ACCELERATION, "a tenth of the smoothness limit"),
+    "max_vehicle_acceleration_startup": (0.1 * MAX_ACCELERATION, "a tenth of the smoothness limit"),
+    "estimation_error": (0.1 * NEIGHBOUR_RMS_MAX, "a tenth of the tightest estimation limit (neighbour rms)"),
+    "acoustic_load": (1.0, "byte/s: one byte per second (the schedule does not depend on the solver step)"),
+}
+
+#: Metrics that are flags: they must be equal.
+FLAG_METRICS = ("all_within_final_sphere",)
