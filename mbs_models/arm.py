@@ -148,8 +148,7 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Cross product along the last axis with broadcasting (faster than np.cross)."""
-    u, v = np.broadcast_arrays(u, v)
-    out = np.empty(u.shape)
+    out = np.empty(np.broadcast_shapes(u.shape, v.shape))   # (broadcast_arrays cost more than the product)
     out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
     out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
     out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
