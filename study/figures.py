@@ -76,7 +76,8 @@ _AXES_XYZ = ("x", "y", "z")
 _ANGLES = (("roll", r"roll $\alpha$"), ("pitch", r"pitch $\beta$"), ("yaw", r"yaw $\psi$"))
 _COMPONENT_COLOURS = {"x": "tab:blue", "y": "tab:orange", "z": "tab:green"}
 #: Vehicle colours; green and red are kept for the swarm sphere, the desired path and the obstacles.
-_VEHICLE_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive")
+_VEHICLE_COLOURS = ("tab:blue", "tab:orange", "tab:purple", "tab:brown", "tab:cyan", "tab:olive", "tab:pink",
+                    "darkgoldenrod")   # eight distinct colours: up to 8 vehicles
 _OBJECT_COLOUR = "k"
 _PATH_COLOUR = "red"
 _SWARM_COLOUR = "green"
