@@ -38,7 +38,7 @@ from mbs_models import build_system
 from study import exits
 from study.parameters import load_parameters
 from study.outputs import command_line, provenance, write_json_atomic
-from study.paths import BENCH_DIR
+from study import paths
 
 #: Vehicle counts of the scaling measurement.
 N_SCALING = (4, 6, 8)
@@ -163,12 +163,12 @@ def run_core(duration: float, p, scenario=None) -> dict:
               "n_bodies_hydro": 33, "exudyn": exu.__version__,
               "parameters_sha256": p.digest(), "scenario": None if scenario is None else scenario.name,
               "completed": True, "command": command_line()}
-    write_json_atomic(BENCH_DIR / "core.json", result)      # never a half-written core.json
+    write_json_atomic(paths.BENCH_DIR / "core.json", result)      # never a half-written core.json
     print(f"core: step {result['step']:.4g} s, {duration:.0f} s simulated")
     print(f"  bare multibody : {bare['wall']:7.2f} s wall, real-time factor {bare['rtf']:6.1f}x")
     print(f"  hydrodynamics  : {hydro['wall']:7.2f} s wall, real-time factor {hydro['rtf']:6.1f}x")
     print(f"  cost ratio hydro / bare = {result['cost_ratio']:.2f}  (targets: rtf_hydro >= 10, ratio <= 1.5)")
-    print(f"  written {BENCH_DIR / 'core.json'}")
+    print(f"  written {paths.BENCH_DIR / 'core.json'}")
     return result
 
 
@@ -202,7 +202,7 @@ def run_scenario_bench(duration: float, p, scaling_duration: float, scenario=Non
               "scaling_simulated_time": scaling_duration, "wall_full": full["wall"], "wall_bare": bare["wall"],
               "exudyn": exu.__version__, "parameters_sha256": p.digest(), "completed": True,
               "command": command_line(), "provenance": provenance(p, sc)}
-    write_json_atomic(BENCH_DIR / "scenario.json", result)  # never a half-written scenario.json
+    write_json_atomic(paths.BENCH_DIR / "scenario.json", result)  # never a half-written scenario.json
     print(f"scenario '{scenario}': step {result['step']:.4g} s, {duration:.0f} s simulated")
     print(f"  full scenario  : {full['wall']:7.2f} s wall, real-time factor {full['rtf']:6.1f}x  (target >= 15)")
     print(f"  bare multibody : {bare['wall']:7.2f} s wall, real-time factor {bare['rtf']:6.1f}x")
@@ -218,7 +218,7 @@ def run_scenario_bench(duration: float, p, scaling_duration: float, scenario=Non
         print(f"  cost(8)/cost(4) = {result['n_scaling_ratio_8_4']:.2f}  (target <= 2.2)")
     for n, why in scaling_failures.items():
         print(f"  n={n}: {why}")
-    print(f"  written {BENCH_DIR / 'scenario.json'}")
+    print(f"  written {paths.BENCH_DIR / 'scenario.json'}")
     return result
 
 

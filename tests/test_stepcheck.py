@@ -1,0 +1,149 @@
+"""The step-size check and the benchmark on the command line (issue [speed]) with the [robust] conventions:
+common options, validation before anything simulates, exit codes, atomic summary files, folders that
+never pass a short check off as the evidence. One slow test runs three short simulations."""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from study import cli, exits, paths, stepcheck
+from study import tolerances as tol
+from study.parameters import load_parameters
+from study.scenario import ScenarioError, load_scenario
+
+
+@pytest.fixture()
+def reports_dir(tmp_path, monkeypatch) -> Path:
+    root = tmp_path / "reports"
+    root.mkdir()
+    for name, sub in (("REPORTS_DIR", ""), ("BENCH_DIR", "bench"), ("STEPCHECK_DIR", "stepcheck"),
+                      ("STEPCHECKS_DIR", "stepchecks")):
+        monkeypatch.setattr(paths, name, root / sub if sub else root)
+    return root
+
+
+def run_cli(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+# --------------------------------------------------------------------------- pure helpers
+def test_metric_difference_of_numbers_flags_nan_and_shapes():
+    assert stepcheck.metric_difference({"a": 1.0, "b": [1.0, 2.0]}, {"a": 1.25, "b": [1.0, 1.5]}) == 0.5
+    assert stepcheck.metric_difference(True, True) == 0.0
+    assert stepcheck.metric_difference(True, False) == math.inf, "a changed flag must fail any tolerance"
+    assert stepcheck.metric_difference(float("nan"), float("nan")) == 0.0
+    assert stepcheck.metric_difference(float("nan"), 1.0) == math.inf
+    assert stepcheck.metric_difference([1.0, 2.0], [1.0]) == math.inf, "different shapes must not compare"
+
+
+def test_max_position_difference_covers_the_object_and_every_vehicle():
+    t = np.arange(5) * 0.1
+    cols = {"t": t}
+    for b in ("obj", "v1", "v2"):
+        for c in "xyz":
+            cols[f"{b}_{c}"] = np.zeros(5)
+    a = pd.DataFrame(cols)
+    b = a.copy()
+    b.loc[3, "v2_y"] = 0.004                    # 4 mm on the last vehicle only
+    b.loc[1, "obj_z"] = 0.003
+    assert stepcheck.max_position_difference(a, b) == pytest.approx(0.004, abs=1e-12)
+    c = b.copy()
+    c["t"] = c["t"] + 0.05
+    with pytest.raises(RuntimeError, match="different times"):
+        stepcheck.max_position_difference(a, c)
+
+
+def test_stepcheck_folder_is_the_evidence_only_for_the_full_paper_check(reports_dir):
+    assert paths.stepcheck_dir("paper") == reports_dir / "stepcheck"
+    assert paths.stepcheck_dir("paper", 5.0) == reports_dir / "stepchecks" / "paper-5s"
+    assert paths.stepcheck_dir("paper", None, 0.02) == reports_dir / "stepchecks" / "paper-h0.02s"
+    assert paths.stepcheck_dir("hold") == reports_dir / "stepchecks" / "hold"
+
+
+# --------------------------------------------------------------------------- bad input, exit 2
+def test_step_that_does_not_divide_the_control_period_is_bad_input(capsys, reports_dir):
+    code, _out, err = run_cli(capsys, "stepcheck", "--step", "0.003", "--duration", "1")
+    assert code == exits.EXIT_BAD_INPUT, err
+    assert "simulation.csv" in err and "step" in err and "override" in err, err
+    assert not any(reports_dir.iterdir()), "bad input must write nothing"
+
+
+@pytest.mark.parametrize("argv, word", [
+    (("stepcheck", "--step", "-0.01"), "--step"),
+    (("stepcheck", "--step", "nan"), "--step"),
+    (("stepcheck", "--duration", "0"), "--duration"),
+    (("stepcheck", "--scenario", "no_such_scenario"), "no_such_scenario"),
+    (("bench", "--scenario-duration", "-1"), "--scenario-duration"),
+    (("bench", "--scaling-duration", "inf"), "--scaling-duration"),
+    (("bench", "--only", "everything"), "--only"),
+])
+def test_bad_arguments_of_bench_and_stepcheck_exit_2(capsys, reports_dir, argv, word):
+    code, _out, err = run_cli(capsys, *argv)
+    assert code == exits.EXIT_BAD_INPUT, err
+    assert word in err, err
+    assert not any(reports_dir.iterdir()), "bad input must write nothing"
+
+
+@pytest.mark.parametrize("value", [0, 5, 7, 9, 4.0, "4", True])
+def test_vehicle_count_without_a_grasp_layout_is_rejected(value):
+    with pytest.raises(ScenarioError, match=r"'vehicles' \(override\): expected one of \[1, 2, 3, 4, 6, 8\]"):
+        load_scenario("paper", {"vehicles": value})
+
+
+def test_vehicle_count_default_and_override_and_provenance():
+    from study.outputs import provenance
+    assert load_scenario("paper").vehicles == 4
+    sc = load_scenario("paper", {"vehicles": 8})
+    assert sc.vehicles == 8 and sc.overrides == {"vehicles": 8}
+    assert provenance(None, sc)["vehicles"] == 8
+
+
+def test_vehicles_key_in_a_file_is_validated(tmp_path):
+    text = (paths.SCENARIOS_DIR / "paper.toml").read_text(encoding="utf-8")
+    text = text.replace('name = "paper"', 'name = "custom"\nvehicles = 5', 1)
+    path = tmp_path / "custom.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"custom\.toml: 'vehicles': expected one of \[1, 2, 3, 4, 6, 8\]"):
+        load_scenario(path)
+
+
+def test_stepcheck_exit_code_follows_the_check(monkeypatch, capsys, reports_dir):
+    """The CLI exits 0 only when the check passed, 1 when it completed but failed."""
+    seen = {}
+
+    def fake_run(sc, step=None, duration=None, parameters=None):
+        seen.update(scenario=sc.name, step=step, duration=duration)
+        return {"passed": seen["passed"]}
+
+    monkeypatch.setattr(stepcheck, "run", fake_run)
+    for passed, code in ((True, exits.EXIT_OK), (False, exits.EXIT_FAILED)):
+        seen["passed"] = passed
+        assert run_cli(capsys, "stepcheck", "--duration", "2", "--step", "0.005")[0] == code
+    assert seen["scenario"] == "paper" and seen["duration"] == 2.0 and seen["step"] == 0.005
+
+
+# --------------------------------------------------------------------------- three short runs
+@pytest.mark.slow
+def test_failed_check_writes_its_summary_and_exits_1(monkeypatch, capsys, reports_dir):
+    """Three 0.3 s runs; a trajectory tolerance of 0 cannot pass (the runs differ by round-off at least)."""
+    monkeypatch.setattr(tol, "TRAJECTORY_AGREEMENT", 0.0)
+    code, out, err = run_cli(capsys, "stepcheck", "--duration", "0.3")
+    assert code == exits.EXIT_FAILED, err
+    target = reports_dir / "stepchecks" / "paper-0.3s"
+    assert sorted(p.name for p in reports_dir.iterdir()) == ["stepchecks"], "only the short check's folder"
+    assert [p.name for p in target.parent.iterdir()] == ["paper-0.3s"], "no temporary folder left behind"
+    s = json.loads((target / "summary.json").read_text())
+    assert s["completed"] is True and s["passed"] is False, s
+    h = load_parameters().simulation.step
+    assert s["steps"] == pytest.approx([h, h / 2, h / 4]) and s["duration"] == 0.3
+    assert set(s["max_position_difference_m"]) == {"h/2", "h/4"}
+    assert s["command"].startswith("python -m study stepcheck"), s["command"]
+    assert s["provenance"]["vehicles"] == 4 and s["provenance"]["scenario"] == "paper"
+    assert "FAILED" in out
