@@ -100,11 +100,10 @@ N_GRASPS = 10
 #: Vehicle counts with a grasp layout beyond the four corners, and the vehicles (5..n) whose grasp
 #: row ``grasps.csv`` names with the symbol ``n{n}_v{k}``. Counts 1-4 use g1..gn.
 GRASP_LAYOUT_SLOTS = {6: (5, 6), 8: (5, 6, 7, 8)}
-#: The paper's swarm (sec. 4): four I-AUVs at the object's corners g1-g4. The thrust-margin check
-#: refers to it (more vehicles only raise the margin; fewer are a scenario's choice).
+#: The paper's swarm (sec. 4): four I-AUVs at the object's corners g1-g4. The thrust-margin check and
+#: the bound of ``usbl_vehicle`` refer to it (more vehicles only raise the margin; fewer are a
+#: scenario's choice, checked against ``usbl_vehicle`` when the run is set up).
 N_PAPER_VEHICLES = 4
-#: Largest vehicle count with a grasp layout.
-MAX_VEHICLES = max(GRASP_LAYOUT_SLOTS)
 N_THRUSTERS = 8
 #: Relative tolerance of the check R2 == 2 R (Table 1).
 R2_TOLERANCE = 1e-12
@@ -383,8 +382,8 @@ BOUNDS: Mapping[str, Mapping[str, tuple[float, float, str]]] = {
         r"k[pid]_.*": (0.0, _GAIN_CAP, "gains above 1e7 are typos at this model's masses and inertias"),
     },
     "network.csv": {
-        "usbl_vehicle": (1.0, float(MAX_VEHICLES), f"1-based number of a vehicle (at most {MAX_VEHICLES}, the "
-                         "largest count with a grasp layout; the network checks it against the scenario's count)"),
+        "usbl_vehicle": (1.0, float(N_PAPER_VEHICLES), "1-based number of one of the 4 corner vehicles (present "
+                         "in every layout of 4 or more vehicles)"),
         "sound_speed": (1400.0, 1600.0, "sound in sea water travels at 1450-1550 m/s"),
         "packet_loss": (0.0, 0.999, "a probability below 1 (1 would cut every link)"),
         r".*_period": (0.01, 3600.0, "message periods between 10 ms and 1 h"),

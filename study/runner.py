@@ -168,6 +168,10 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
         duration = check_duration(duration, "run_scenario(duration)")
     p = load_parameters() if parameters is None else parameters
     n_vehicles = sc.vehicles if n_vehicles is None else int(n_vehicles)
+    if p.network.usbl_vehicle > n_vehicles:
+        raise exits.InputError(f"{p.folder / 'network.csv'}: usbl_vehicle = {p.network.usbl_vehicle}, but scenario "
+                               f"'{sc.name}' ({sc.path}) has {n_vehicles} vehicle(s): expected usbl_vehicle <= "
+                               f"{n_vehicles}, or a larger 'vehicles'")
     world = World(p, sc, n_vehicles=n_vehicles)
     model = world.model
     T = float(sc.duration if duration is None else duration)

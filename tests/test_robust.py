@@ -82,7 +82,7 @@ PAPER_TOML = (SCENARIOS_DIR / "paper.toml").read_text(encoding="utf-8")
 @pytest.mark.parametrize("file, symbol, value, expected", [
     ("table5_vehicle.csv", "mass", "1e300", r"plausible range \[1, 10000\] kg"),
     ("vehicle_mass_properties.csv", "trim_ratio", "1e6", r"plausible range \[0.5, 2\]"),
-    ("network.csv", "usbl_vehicle", "9", r"plausible range \[1, 8\]"),
+    ("network.csv", "usbl_vehicle", "9", r"plausible range \[1, 4\]"),
     ("simulation.csv", "spectral_radius", "5", r"plausible range \[0, 1\]"),
     ("simulation.csv", "step", "100", r"plausible range \[1e-05, 1\] s"),
     ("environment.csv", "current_x", "1e9", r"plausible range \[-3, 3\] m/s"),

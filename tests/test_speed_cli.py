@@ -1,4 +1,4 @@
-"""The step-size check and the benchmark on the command line (issue [speed]) with the [robust] conventions:
+"""The step-size check, the benchmark and the vehicle count (issue [speed]) under the [robust] conventions:
 common options, validation before anything simulates, exit codes, atomic summary files, folders that
 never pass a short check off as the evidence. One slow test runs three short simulations."""
 from __future__ import annotations
@@ -147,3 +147,12 @@ def test_failed_check_writes_its_summary_and_exits_1(monkeypatch, capsys, report
     assert s["command"].startswith("python -m study stepcheck"), s["command"]
     assert s["provenance"]["vehicles"] == 4 and s["provenance"]["scenario"] == "paper"
     assert "FAILED" in out
+
+
+def test_fewer_vehicles_than_the_usbl_vehicle_is_bad_input_before_anything_builds(params):
+    from study.parameters import load_parameters
+    from study.runner import run_scenario
+    p = load_parameters(params.folder, overrides={("network.csv", "usbl_vehicle"): 3})
+    with pytest.raises(exits.InputError, match=r"network\.csv: usbl_vehicle = 3, but scenario 'paper' .* has 2 "
+                                               r"vehicle\(s\): expected usbl_vehicle <= 2"):
+        run_scenario(load_scenario("paper", {"vehicles": 2}), parameters=p, duration=0.1)
