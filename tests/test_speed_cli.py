@@ -60,6 +60,16 @@ def test_max_position_difference_covers_the_object_and_every_vehicle():
         stepcheck.max_position_difference(a, c)
 
 
+def test_every_metric_has_an_agreement_tolerance():
+    """A metric of study.metrics.compute without one would make every step check fail, whatever the step."""
+    import re
+    import study.metrics
+    names = set(re.findall(r'm\["([a-z0-9_]+)"\] = ', Path(study.metrics.__file__).read_text(encoding="utf-8")))
+    assert len(names) > 15, f"found only {sorted(names)} in study/metrics.py: pattern out of date"
+    missing = sorted(n for n in names if n not in tol.METRIC_AGREEMENT and n not in tol.FLAG_METRICS)
+    assert not missing, f"metrics without an agreement tolerance in study/tolerances.py: {missing}"
+
+
 def test_stepcheck_folder_is_the_evidence_only_for_the_full_paper_check(reports_dir):
     assert paths.stepcheck_dir("paper") == reports_dir / "stepcheck"
     assert paths.stepcheck_dir("paper", 5.0) == reports_dir / "stepchecks" / "paper-5s"
