@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -142,19 +143,21 @@ def test_stepcheck_exit_code_follows_the_check(monkeypatch, capsys, reports_dir)
 # --------------------------------------------------------------------------- three short runs
 @pytest.mark.slow
 def test_failed_check_writes_its_summary_and_exits_1(monkeypatch, capsys, reports_dir):
-    """Three 0.3 s runs; a trajectory tolerance of 0 cannot pass (the runs differ by round-off at least)."""
+    """Three 1 s runs (metrics need the first acoustic exchange, at about 1 s); a trajectory tolerance of 0 cannot pass (the runs differ by round-off at least)."""
     monkeypatch.setattr(tol, "TRAJECTORY_AGREEMENT", 0.0)
-    code, out, err = run_cli(capsys, "stepcheck", "--duration", "0.3")
+    argv = ["stepcheck", "--duration", "1"]
+    monkeypatch.setattr(sys, "argv", ["study"] + argv)        # the command line the summary records
+    code, out, err = run_cli(capsys, *argv)
     assert code == exits.EXIT_FAILED, err
-    target = reports_dir / "stepchecks" / "paper-0.3s"
+    target = reports_dir / "stepchecks" / "paper-1s"
     assert sorted(p.name for p in reports_dir.iterdir()) == ["stepchecks"], "only the short check's folder"
-    assert [p.name for p in target.parent.iterdir()] == ["paper-0.3s"], "no temporary folder left behind"
+    assert [p.name for p in target.parent.iterdir()] == ["paper-1s"], "no temporary folder left behind"
     s = json.loads((target / "summary.json").read_text())
     assert s["completed"] is True and s["passed"] is False, s
     h = load_parameters().simulation.step
-    assert s["steps"] == pytest.approx([h, h / 2, h / 4]) and s["duration"] == 0.3
+    assert s["steps"] == pytest.approx([h, h / 2, h / 4]) and s["duration"] == 1.0
     assert set(s["max_position_difference_m"]) == {"h/2", "h/4"}
-    assert s["command"].startswith("python -m study stepcheck"), s["command"]
+    assert s["command"] == "python -m study stepcheck --duration 1", s["command"]
     assert s["provenance"]["vehicles"] == 4 and s["provenance"]["scenario"] == "paper"
     assert "FAILED" in out
 
