@@ -170,8 +170,8 @@ def run(scenario="paper", step: float | None = None, duration: float | None = No
         summary.update({
             "max_position_difference_m": pos, "trajectory_tolerance_m": tol.TRAJECTORY_AGREEMENT,
             "metrics_within_tolerance": ok, "metric_differences": diffs, "passed": bool(ok and traj_ok),
-            "wall_time_s": {lab: runs[lab]["wall"] for lab in labels},
-            "total_wall_time_s": time.perf_counter() - wall0,
+            "wall_time_s_by_step": {lab: runs[lab]["wall"] for lab in labels},
+            "wall_time_s": time.perf_counter() - wall0,          # the whole check (a number, as the report reads it)
             "provenance": provenance(p, sc, simulated_time=T),
         })
         out.stage = "writing the summary"
