@@ -55,6 +55,8 @@ METRIC_AGREEMENT = {
     "max_vehicle_acceleration_startup": (0.1 * MAX_ACCELERATION, "a tenth of the smoothness limit"),
     "estimation_error": (0.1 * NEIGHBOUR_RMS_MAX, "a tenth of the tightest estimation limit (neighbour rms)"),
     "acoustic_load": (1.0, "byte/s: one byte per second (the schedule does not depend on the solver step)"),
+    "initial_inter_vehicle_distance": (TRAJECTORY_AGREEMENT, "a position difference: the trajectory tolerance "
+                                                             "(the first row of the time series, before any step)"),
     # metrics of the [studies] engine (no claim of the paper judges them)
     "arrival_time": (1.0, "s: the 1 cm trajectory tolerance crossed at 1 cm/s, a slow final approach to the "
                           "sphere; ten control periods of the sampled time series"),
