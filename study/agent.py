@@ -50,11 +50,13 @@ class AgentKnowledge:
     weight_feedforward : float
         Vertical world force this vehicle adds to carry its share of the object [N] (up < 0 in NED).
     rho, g : water density and gravity for the depth conversion.
-    n_obstacles : int, number of echosounder rows (one per obstacle track).
+    n_obstacles : int, number of obstacle tracks the agent keeps (rows of eq. 22 vectors).
     mode : 'decentralized' or 'ideal'.
     object_half_sizes : (3,) half extents of the object box (Table 8), known a priori, or None:
         with it the agent adds the Object-Environment layer (sec. 2.1.4, scenario option
         ``object_environment``); None leaves the layer off.
+    mag_W, mag_H_d : the vehicle's magnetometer calibration *estimate* (eq. 41; truth plus a residual
+        error, :func:`study.sensors.calibration_estimate`); None = the table's values.
     """
     index: int
     n_vehicles: int
@@ -74,6 +76,8 @@ class AgentKnowledge:
     n_obstacles: int
     mode: str = "decentralized"
     object_half_sizes: np.ndarray | None = None
+    mag_W: np.ndarray | None = None
+    mag_H_d: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -89,7 +93,7 @@ class IdealDistances:
 @dataclass(frozen=True)
 class SensorReadings:
     """One control period of one vehicle's own sensors."""
-    t: float
+    t: float                         #: the vehicle's own clock [s] (study.sensors.Clock)
     acc: np.ndarray
     gyro: np.ndarray
     mag: np.ndarray
@@ -98,6 +102,8 @@ class SensorReadings:
     q: np.ndarray                    #: joint encoders
     pressure_startup: float | None = None   #: atmospheric reading taken at the surface before the dive (eq. 44)
     ideal: IdealDistances | None = None
+    echo_returns: np.ndarray | None = None   #: scanning head: (sectors,3) unlabelled held returns, body frame
+    echo_ages: np.ndarray | None = None      #: age of each held return [s]
 
 
 @dataclass(frozen=True)
@@ -124,7 +130,11 @@ class VehicleAgent:
         self.k = k
         self._inbox = inbox
         self._outbox = outbox
-        self._schedule = Schedule(k.network, k.n_vehicles)
+        self._schedule = Schedule(k.network, k.n_vehicles, k.control.dt)
+        self._relay = None                 # a USBL fix waiting to ride in the next own position message
+        self._tracker = est.ObstacleTracker(k.n_obstacles, k.sensors.echo_gate)
+        self._mag_W = k.sensors.W if k.mag_W is None else k.mag_W
+        self._mag_H_d = k.sensors.H_d if k.mag_H_d is None else k.mag_H_d
         self._t_prev = None
         self._mahony = None
         self._p_atm = None
@@ -142,33 +152,37 @@ class VehicleAgent:
 
     # -- messages ------------------------------------------------------------------
     def _read_inbox(self, t, R_wv, eta_obj, R_ov):
+        """Messages due by the own clock ``t``. Time stamps are the senders' clocks (header stamp,
+        fix time); they are compared with the own clock only (an offset between clocks shows up as
+        an error of the lag compensation, as on real hardware)."""
         for m in self._inbox.pop_due(t):
             if m.kind == "position":
                 self._others_obj[m.src] = np.array(m.payload[:3])
+                if len(m.payload) >= 7:          # a relayed USBL fix rides in this message (eq. 19)
+                    self._use_relay(t, m.payload[3:7], eta_obj, self._others_obj[m.src], R_wv, R_ov)
             elif m.kind == "gd":
-                # keep the last two G_d with their time stamps: between the low-rate updates (eq. 20)
-                # G_d is extrapolated along their difference (the desired path is smooth)
-                self._gd_prev = self._gd
-                self._gd = (float(m.t_sent), np.array(m.payload[:3]))
+                # G_d and its rate from the surface vehicle's GPS filter (eq. 20), stamped by its clock;
+                # between the low-rate broadcasts G_d is extrapolated along the rate
+                self._gd = (float(m.stamp), np.array(m.payload[:3]), np.array(m.payload[3:6]))
             elif m.kind == "usbl_fix":
-                # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it (eq. 19)
+                # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it in the
+                # next own position message (eq. 19)
                 fix, t_fix = np.array(m.payload[:3]), float(m.payload[3])
                 self._prop.fix(t, fix[:2], t_meas=t_fix)
-                self._outbox.post("relay_fix", np.append(fix, t_fix))
+                self._relay = np.append(fix, t_fix)
             elif m.kind == "relay_fix" and m.src in self._others_obj:
-                own = est.world_position_from_fix(np.array(m.payload[:3]), eta_obj, self._others_obj[m.src],
-                                                  R_wv, R_ov)
-                self._prop.fix(t, own[:2], t_meas=float(m.payload[3]))
+                self._use_relay(t, m.payload[:4], eta_obj, self._others_obj[m.src], R_wv, R_ov)
+
+    def _use_relay(self, t, fix, eta_obj, eta_src_obj, R_wv, R_ov):
+        own = est.world_position_from_fix(np.array(fix[:3]), eta_obj, eta_src_obj, R_wv, R_ov)
+        self._prop.fix(t, own[:2], t_meas=float(fix[3]))
 
     def _desired_position(self, t):
-        """G_d(t) from the last two broadcasts (eq. 20), extrapolated linearly; None before the first."""
+        """G_d(t) from the last broadcast (eq. 20) extrapolated along its rate; None before the first."""
         if self._gd is None:
             return None
-        t1, g1 = self._gd
-        if self._gd_prev is None:
-            return g1
-        t0, g0 = self._gd_prev
-        return g1 + (g1 - g0) * ((t - t1) / (t1 - t0)) if t1 > t0 else g1
+        t1, g1, v1 = self._gd
+        return g1 + v1 * (t - t1)
 
     # -- one control period --------------------------------------------------------------
     def step(self, r: SensorReadings) -> AgentOutput:
@@ -176,7 +190,7 @@ class VehicleAgent:
         k = self.k
         dt = k.control.dt
         t = r.t
-        mag = compensate_magnetometer(r.mag, k.sensors.W, k.sensors.H_d)
+        mag = compensate_magnetometer(r.mag, self._mag_W, self._mag_H_d)   # calibration estimate (eq. 41)
         if r.pressure_startup is not None:
             self._p_atm = float(r.pressure_startup)
         if self._p_atm is None:
@@ -194,7 +208,11 @@ class VehicleAgent:
         self._read_inbox(t, R_wv, eta_obj, R_ov)
         for kind, src in self._schedule.due(self._t_prev, t):
             if kind == "position" and src == k.index:
-                self._outbox.post("position", eta_obj)
+                if self._relay is not None:      # the relayed fix rides in the own position message
+                    self._outbox.post("position", np.concatenate([eta_obj, self._relay]))
+                    self._relay = None
+                else:
+                    self._outbox.post("position", eta_obj)
         self._t_prev = t
 
         # world position: horizontal propagator + depth from pressure (eq. 45)
@@ -216,7 +234,17 @@ class VehicleAgent:
             d_swarm = None if (gd is None or not np.all(np.isfinite(position))) else position - gd
             d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
             d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
-            d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3) if k.n_obstacles else np.zeros((0, 3))
+            if not k.n_obstacles:
+                d_obs = np.zeros((0, 3))
+            elif r.echo_returns is not None:
+                # unlabelled held returns -> world frame, own motion since each ping removed (velocity of the
+                # propagator times the return's age), then associated with the obstacle tracks
+                rel = np.asarray(r.echo_returns, float) @ R_wv.T
+                vel = self._prop.velocity()
+                rel = rel - np.asarray(r.echo_ages, float)[:, None] * vel[None, :]
+                d_obs = -self._tracker.update(rel)          # eq. 22 direction: surface point -> vehicle
+            else:
+                d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3)
         d_obs_est = d_obs.copy()
         d_obs = np.where(np.isfinite(d_obs), d_obs, _FAR)
         # Object-Environment layer: box known a priori, own pose in the object frame (eq. 16), own echoes

@@ -117,6 +117,9 @@ def print_derived(p) -> None:
     from mbs_models.system import fidelity_summary
     for line in fidelity_summary(p):
         print("  " + line)
+    from study.network import channel_summary
+    for line in channel_summary(p):
+        print(line)
 
 
 def _cmd_params(args) -> int:

@@ -162,8 +162,83 @@ class PositionPropagator:
     def depth(self, z: float) -> None:
         self.z = float(z)
 
+    def velocity(self) -> np.ndarray:
+        """Current velocity estimate [vx, vy, 0] (zeros until the first fix)."""
+        if self.x is None:
+            return np.zeros(3)
+        return np.array([self.x[0, 1], self.x[1, 1], 0.0])
+
     def position(self) -> np.ndarray:
         """Current estimate [x, y, z]; NaN until the first fix."""
         if self.x is None:
             return np.array([np.nan, np.nan, self.z])
         return np.array([self.x[0, 0], self.x[1, 0], self.z])
+
+
+class ObstacleTracker:
+    """Association of unlabelled echosounder returns with obstacle tracks (input of eq. 22).
+
+    The scanning head (:class:`study.sensors.ScanningSonar`) gives one held return per sector,
+    without saying which obstacle it came from. Each control period the agent turns the held
+    returns into world-frame vectors vehicle -> echo point (attitude from the IMU, own motion
+    since each ping removed) and calls :meth:`update`:
+
+    1. *gating*: a return joins the track whose current vector is nearest to it, if closer than
+       ``gate`` (nearest-neighbour association; a 2 m sphere spans up to 4 m across beams);
+    2. *new tracks*: returns that fit no track are grouped greedily (a return within ``gate`` of
+       a new group's first return joins it) and each group opens a track in a free row;
+    3. *estimate*: a track's vector is its nearest associated return (eq. 22 wants the nearest
+       surface point); a track that received no return is dropped (its sectors hold no echo any
+       more: the obstacle is out of range), its row freed.
+
+    Rows keep their track from period to period (row k is the k-th track opened), so the force
+    of row k acts continuously while the obstacle stays in view. At most ``n_tracks`` tracks
+    are kept; surplus returns are ignored.
+
+    Parameters
+    ----------
+    n_tracks : int
+    gate : float (m)
+    """
+
+    def __init__(self, n_tracks: int, gate: float):
+        self.gate = float(gate)
+        self.tracks = np.full((int(n_tracks), 3), np.nan)
+
+    def update(self, returns_world) -> np.ndarray:
+        """Associate this period's returns (rows vehicle -> echo point, world frame; NaN = none).
+
+        Returns
+        -------
+        (n_tracks, 3) vehicle -> nearest echo point of each track, NaN for a free row.
+        """
+        pts = np.asarray(returns_world, float).reshape(-1, 3)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        n = len(self.tracks)
+        groups: list[list[np.ndarray]] = [[] for _ in range(n)]
+        live = [k for k in range(n) if np.all(np.isfinite(self.tracks[k]))]
+        fresh: list[list[np.ndarray]] = []
+        for q in pts:
+            if live:
+                d = [float(np.linalg.norm(q - self.tracks[k])) for k in live]
+                j = int(np.argmin(d))
+                if d[j] < self.gate:
+                    groups[live[j]].append(q)
+                    continue
+            for g in fresh:
+                if np.linalg.norm(q - g[0]) < self.gate:
+                    g.append(q)
+                    break
+            else:
+                fresh.append([q])
+        new = np.full_like(self.tracks, np.nan)
+        for k in range(n):
+            if groups[k]:
+                g = np.array(groups[k])
+                new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+        free = [k for k in range(n) if not np.all(np.isfinite(new[k]))]
+        for g, k in zip(fresh, free):
+            g = np.array(g)
+            new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+        self.tracks = new
+        return new.copy()

@@ -1644,7 +1644,29 @@ def load_parameters(folder: str | os.PathLike = "params",
     params = Parameters(**tables, **extra, hydro_overrides=hydro, folder=root,
                         files=tuple(sorted(raw)), _digest=_digest(digest_input), overrides=applied)
     _check_derived(params, rows, paths, errs.overridden)
+    _check_schedule(params, paths, extra_rows)
     return params
+
+
+def _check_schedule(p: Parameters, paths, extra_rows) -> None:
+    """[channel] The acoustic TDMA schedule for the model's vehicles (one per grasp) fits the bit rate.
+
+    :func:`study.network.check_parameters` raises a ``ScheduleError`` naming the symbol; here it
+    is raised again (still a ``ScheduleError``, a :class:`ParameterError`) naming the file's path and
+    the symbol's data row, like every other load-time problem (exit status 2 on the command line).
+    """
+    from study.network import ScheduleError, check_parameters
+    path = paths["network"]
+    net_rows = extra_rows.get("network", {})
+    try:
+        check_parameters(p)
+    except ScheduleError as exc:
+        sym = exc.symbol or (exc.row if isinstance(exc.row, str) else None)
+        row = net_rows.get(sym, exc.row) if sym else exc.row
+        raise ScheduleError(path, row, exc.message, symbol=sym) from None
+    except ValueError as exc:                      # e.g. the USBL vehicle is not one of the swarm
+        raise ParameterError(path, net_rows.get("usbl_vehicle", "usbl_vehicle"), str(exc),
+                             symbol="usbl_vehicle") from None
 
 
 def _check_step(values, rows, extra_values, extra_rows, paths, errs: _Collector) -> None:

@@ -105,7 +105,12 @@ def _row(world: World, t: float, truth: dict) -> dict:
         row[f"v{i+1}_dee_err"] = float(np.linalg.norm(out.d_ee - (p_i - truth["ee"][i][:3, 3])))
         ideal = world.ideal_distances(truth, i, t)
         for k in range(len(world.obstacle_radii)):
-            row[f"v{i+1}_dobs{k + 1}_err"] = float(np.linalg.norm(out.d_obstacles[k] - ideal.d_obstacles[k]))
+            if getattr(world, "scanning", False):
+                # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
+                errs_k = np.linalg.norm(out.d_obstacles - ideal.d_obstacles[k], axis=1)
+                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.nanmin(errs_k)) if np.any(np.isfinite(errs_k)) else np.nan
+            else:
+                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.linalg.norm(out.d_obstacles[k] - ideal.d_obstacles[k]))
         row[f"v{i+1}_saturated"] = float(out.saturated)
         row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
         weld = world.model.grasp_joints[i]

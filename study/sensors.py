@@ -56,6 +56,9 @@ __all__ = [
     "FusedAttitude",
     "PressureSensor",
     "Echosounder",
+    "ScanningSonar",
+    "Clock",
+    "calibration_estimate",
     "JointEncoders",
     "compensate_magnetometer",
     "per_sample_sigma",
@@ -109,6 +112,16 @@ SCHEMA: Mapping[str, tuple[str, str]] = {
     "echo_beam_width": ("deg", "nonneg"),
     "echo_sigma": ("m", "nonneg"),
     "echo_fov_half_angle": ("deg", "pos"),
+    "echo_scan_period": ("s", "nonneg"),
+    "echo_gate": ("m", "pos"),
+    # magnetometer calibration residual (eq. 41 compensated with an estimate)
+    "mag_cal_hard_iron_sigma": ("uT", "nonneg"),
+    "mag_cal_soft_iron_sigma": ("1", "nonneg"),
+    # clocks of the nodes
+    "clock_offset_sigma": ("s", "nonneg"),
+    "clock_drift_sigma": ("1", "nonneg"),
+    # surface vehicle GPS filter (eq. 20)
+    "gps_filter_accel_sigma": ("m/s^2", "pos"),
     # joint encoders
     "encoder_resolution": ("rad", "nonneg"),
 }
@@ -120,7 +133,8 @@ _NOISE_SYMBOLS = (
     "acc_bias_sigma", "gyro_noise_density", "gyro_bias_sigma", "mag_noise_sigma",
     "H_d_x", "H_d_y", "H_d_z", "att_sigma_roll_pitch", "att_sigma_yaw",
     "pressure_bias_sigma", "pressure_noise_sigma", "echo_beam_width", "echo_sigma",
-    "encoder_resolution",
+    "encoder_resolution", "mag_cal_hard_iron_sigma", "mag_cal_soft_iron_sigma",
+    "clock_offset_sigma", "clock_drift_sigma",
 )
 
 
@@ -194,6 +208,18 @@ class SensorParameters:
         Half-angle of the echosounder's detection cone about body x, deg.
     encoder_resolution : float
         Quantisation step of the joint encoders, rad (0: no quantisation).
+    echo_scan_period : float
+        Time of one revolution of the scanning head, s (0: the idealised field of view of the
+        first version, every obstacle seen at every period, labelled).
+    echo_gate : float
+        Association gate of the agent's obstacle tracks, m.
+    mag_cal_hard_iron_sigma, mag_cal_soft_iron_sigma : float
+        Std of the residual error of the magnetometer calibration (hard iron per axis, uT; each
+        element of W, 1): the agent compensates with truth plus this error.
+    clock_offset_sigma, clock_drift_sigma : float
+        Std of each node's clock offset (s) and drift (1), drawn once per node.
+    gps_filter_accel_sigma : float
+        Process noise of the surface vehicle's GPS filter, m/s^2.
     """
 
     usbl_sigma_range_rel: float
@@ -238,6 +264,13 @@ class SensorParameters:
     echo_sigma: float
     echo_fov_half_angle: float
     encoder_resolution: float
+    echo_scan_period: float = 0.0
+    echo_gate: float = 5.0
+    mag_cal_hard_iron_sigma: float = 0.0
+    mag_cal_soft_iron_sigma: float = 0.0
+    clock_offset_sigma: float = 0.0
+    clock_drift_sigma: float = 0.0
+    gps_filter_accel_sigma: float = 0.01
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -486,6 +519,41 @@ def compensate_magnetometer(m, W, H_d) -> np.ndarray:
     m = _vectors(m, "m")
     W = np.asarray(W, dtype=float)
     return np.linalg.solve(W, (m - np.asarray(H_d, dtype=float)).T).T
+
+
+def calibration_estimate(params: SensorParameters, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The magnetometer calibration a vehicle carries: truth plus a residual error (eq. 41).
+
+    A real vehicle knows ``W`` and ``H_d`` only from a calibration manoeuvre. The estimate is
+    ``W + E_W`` and ``H_d + e_H`` with every element of ``E_W`` drawn from
+    ``N(0, mag_cal_soft_iron_sigma^2)`` and every component of ``e_H`` from
+    ``N(0, mag_cal_hard_iron_sigma^2)``, once per vehicle.
+
+    Returns
+    -------
+    W_est : (3, 3), H_d_est : (3,)
+    """
+    W = np.array(params.W) + params.mag_cal_soft_iron_sigma * rng.standard_normal((3, 3))
+    H = np.array(params.H_d) + params.mag_cal_hard_iron_sigma * rng.standard_normal(3)
+    return _ro(W, (3, 3)), _ro(H, (3,))
+
+
+class Clock:
+    """Local clock of one node: ``local(t) = offset + (1 + drift) t``.
+
+    Offset and drift are drawn once per node from ``N(0, clock_offset_sigma^2)`` and
+    ``N(0, clock_drift_sigma^2)`` (both zero in the shipped table: synchronised clocks). Every
+    time stamp a node writes (message headers, fix times) and every time it compares them with
+    (its control loop time) is its own local clock, so an offset between two nodes appears as
+    an error of the fix-lag compensation and of the G_d extrapolation.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.offset = float(params.clock_offset_sigma * rng.standard_normal())
+        self.drift = float(params.clock_drift_sigma * rng.standard_normal())
+
+    def local(self, t: float) -> float:
+        return self.offset + (1.0 + self.drift) * float(t)
 
 
 # --------------------------------------------------------------------------- USBL, GPS, modem
@@ -1206,6 +1274,106 @@ class Echosounder:
                 u = cos_t * u + sin_t * (math.cos(phi) * e1 + math.sin(phi) * e2)
             out[k] = rho_m * u
         return out
+
+
+class ScanningSonar:
+    """Mechanically scanned head: one beam, rotating in the vehicle's x-y plane (sec. 3.3.4).
+
+    The head turns through 360 deg about body z in ``echo_scan_period`` and pings once per
+    sector of ``echo_beam_width`` (36 sectors at 10 deg). A ping looks along the sector's axis
+    ``u = (cos a, sin a, 0)`` (body frame) and returns the range of the *first* echo inside its
+    cone of half-angle ``echo_beam_width / 2``: the nearest sphere surface along the cone ray
+    closest to each sphere, so a nearer obstacle hides a farther one in the same beam. Ranges
+    outside ``[echo_min_range, echo_max_range]`` give no echo. The reported vector is the
+    measured range (noise ``echo_sigma``) along the beam axis: the direction error is up to half
+    the beam width, as for the real device.
+
+    Between sweeps the head holds the last return of every sector (a ping without echo clears
+    its sector). Returns carry no label: which obstacle an echo came from is for the agent to
+    work out (:class:`study.estimation.ObstacleTracker`). Each held return has an age (time
+    since its ping) so that the agent can compensate its own motion since.
+
+    Parameters
+    ----------
+    params : SensorParameters (``echo_scan_period`` > 0)
+    rng : numpy.random.Generator
+    phase : float, default 0.0
+        Head angle at t = 0 (rad).
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator, phase: float = 0.0):
+        if not params.echo_scan_period > 0:
+            raise ValueError("ScanningSonar needs echo_scan_period > 0")
+        if not params.echo_beam_width > 0:
+            raise ValueError("ScanningSonar needs echo_beam_width > 0")
+        self.params = params
+        self.rng = rng
+        self.n_sectors = max(1, int(round(360.0 / params.echo_beam_width)))
+        self.angles = phase + 2.0 * math.pi * np.arange(self.n_sectors) / self.n_sectors
+        self.returns = np.full((self.n_sectors, 3), np.nan)
+        self.stamps = np.full(self.n_sectors, np.nan)
+        self._t_prev = None
+
+    def _ping(self, p, R, u_body, centres, radii) -> float:
+        par = self.params
+        u = R @ u_body
+        half = 0.5 * par.echo_beam_width_rad
+        best = math.inf
+        for c, r in zip(centres, radii):
+            v = c - p
+            dist = float(np.linalg.norm(v))
+            if dist <= r:
+                return math.nan                      # inside an obstacle: no sensible echo
+            psi = math.acos(max(-1.0, min(1.0, float(v @ u) / dist)))
+            alpha = math.asin(r / dist)
+            if psi > alpha + half:
+                continue
+            phi = max(psi - half, 0.0)               # cone ray closest to the sphere centre
+            s = dist * math.sin(phi)
+            if s > r:
+                continue
+            rng_hit = dist * math.cos(phi) - math.sqrt(max(r * r - s * s, 0.0))
+            best = min(best, rng_hit)
+        if not (par.echo_min_range <= best <= par.echo_max_range):
+            return math.nan
+        return best
+
+    def measure(self, t: float, p_vehicle, R_wb, sphere_centres, radii) -> tuple[np.ndarray, np.ndarray]:
+        """Ping the sectors the head passed in ``(t_prev, t]``; return the held returns.
+
+        Returns
+        -------
+        returns : (n_sectors, 3) body-frame vectors vehicle -> echo point, NaN rows = no echo held
+        ages : (n_sectors,) time since each held return's ping, s (NaN = none)
+        """
+        p = np.asarray(p_vehicle, float).reshape(3)
+        R = _rotation(R_wb, "R_wb").reshape(3, 3)
+        c = np.asarray(sphere_centres, float).reshape(-1, 3)
+        r = np.asarray(radii, float).reshape(-1)
+        T = self.params.echo_scan_period
+        n = self.n_sectors
+        t = float(t)
+        if self._t_prev is None:
+            swept = np.array([0])                    # the head starts at sector 0
+        else:
+            k0 = math.floor(self._t_prev / T * n + 1e-9)
+            k1 = math.floor(t / T * n + 1e-9)
+            swept = np.arange(k0 + 1, k1 + 1) % n
+            if len(swept) > n:
+                swept = np.arange(n)
+        self._t_prev = t
+        noise = self.rng.standard_normal(n)
+        for k in np.unique(swept):
+            a = self.angles[k]
+            u_b = np.array([math.cos(a), math.sin(a), 0.0])
+            rho = self._ping(p, R, u_b, c, r)
+            if math.isfinite(rho):
+                self.returns[k] = (rho + self.params.echo_sigma * noise[k]) * u_b
+                self.stamps[k] = t
+            else:
+                self.returns[k] = np.nan
+                self.stamps[k] = np.nan
+        return self.returns.copy(), t - self.stamps
 
 
 def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

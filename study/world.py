@@ -5,6 +5,24 @@ The world is the only place that reads the multibody's true state. Once per cont
 readings to that vehicle's agent, carries the agents' and the surface vehicle's messages through
 the acoustic network, and applies the agents' commands: thruster commands through first-order
 thruster dynamics (advanced at every solver step) and joint references to the arm servos.
+
+Surface vehicle and eq. 20. The paper defines ``G_d^W(t) = eta_ROSV^W + G_d-ROSV^W(t)`` with
+``eta_ROSV`` "acquired by the GPS": G_d is built from the surface vehicle's measured position,
+not from a plan it would send. Sending the planned trajectory instead would bypass eq. 20 (the
+swarm would follow the plan even where the surface vehicle is not), so the surface vehicle here
+*filters its own GPS* (a constant-velocity Kalman filter per horizontal axis, one GPS reading per
+control period, process noise ``gps_filter_accel_sigma``) and uses the filtered position in
+eq. 20 and in every USBL fix. The G_d message carries the filtered rate as well, so the agents
+extrapolate G_d along it between broadcasts instead of differencing two noisy broadcasts.
+
+USBL cycle. In the frames that hold a USBL due time the surface vehicle pings the USBL vehicle's
+modem in the ping slot; the modem replies in the reply slot if the ping arrived; if the reply
+reaches the surface vehicle, the USBL measures the reply (eq. 38, relative position at the reply
+time) and the fix (filtered GPS + USBL, time stamped by the surface clock) goes out in the next
+surface slot.
+
+Clocks. Every node has a :class:`study.sensors.Clock`; an agent's readings carry its own clock,
+and messages carry their sender's clock (zero offsets and drifts by default).
 """
 from __future__ import annotations
 
@@ -15,9 +33,11 @@ from mbs_models import build_system
 from mbs_models.system import grasp_frames, rotation_to_rpy
 from study.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
 from study.controllers import ThrusterDynamics
-from study.network import SURFACE, AcousticNetwork, Schedule
+from study import estimation as est
+from study.network import SURFACE, AcousticNetwork, Schedule, check_geometry, scenario_max_distance
 from study.potentials import PotentialGains
-from study.sensors import Echosounder, Gps, Imu, JointEncoders, PressureSensor, Usbl
+from study.sensors import (Clock, Echosounder, Gps, Imu, JointEncoders, PressureSensor, ScanningSonar, Usbl,
+                           calibration_estimate)
 
 OVT = exu.OutputVariableType
 
@@ -51,8 +71,21 @@ class World:
         self.encoders = [JointEncoders(sp, streams[5 * i + 3]) for i in range(n_vehicles)]
         self.gps = Gps(sp, streams[5 * n_vehicles])
         self.usbl = Usbl(sp, streams[5 * n_vehicles + 1])
-        self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2])
-        self.schedule = Schedule(p.network, n_vehicles)
+        extra = rng.spawn(3 * n_vehicles + 2)            # later streams: the first ones stay as they were
+        self.clocks = {i: Clock(sp, extra[i]) for i in range(n_vehicles)}
+        self.clocks[SURFACE] = Clock(sp, extra[n_vehicles])
+        calibrations = [calibration_estimate(sp, extra[n_vehicles + 1 + i]) for i in range(n_vehicles)]
+        self.scanning = sp.echo_scan_period > 0
+        if self.scanning:
+            self.echo = [ScanningSonar(sp, extra[2 * n_vehicles + 1 + i]) for i in range(n_vehicles)]
+        self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2],
+                                       clock=lambda node, t: self.clocks[node].local(t))
+        self.schedule = Schedule(p.network, n_vehicles, self.dt)      # one slot per vehicle of the model
+        self.gps_filter = est.PositionPropagator(fix_sigma=max(sp.gps_sigma, 1e-6),
+                                                 accel_sigma=sp.gps_filter_accel_sigma)
+        self._usbl_pending = {}          # reply msg_id -> (fix, time stamp) measured when the reply was sent
+        self._fix_ready = None           # a USBL fix waiting for the next surface slot
+        self._gd_next = p.network.gd_offset
         self.obstacle_centres = np.array([o.centre for o in scenario.obstacles]).reshape(-1, 3)
         self.obstacle_radii = np.array([o.radius for o in scenario.obstacles])
         self.thrusters = [ThrusterDynamics(p.thrusters.time_constant, self.dt) for _ in range(n_vehicles)]
@@ -71,11 +104,17 @@ class World:
                 max_thrust=p.thrusters.max_thrust,
                 weight_feedforward=-p.control.weight_compensation * w_obj / n_vehicles,
                 rho=rho, g=g, n_obstacles=len(self.obstacle_radii), mode=scenario.estimation,
-                object_half_sizes=0.5 * p.object.dimensions if scenario.object_environment else None)
+                object_half_sizes=0.5 * p.object.dimensions if scenario.object_environment else None,
+                mag_W=calibrations[i][0], mag_H_d=calibrations[i][1])
             self.agents.append(VehicleAgent(knowledge, self.network.inbox(i), self.network.outbox(i)))
         self.t_prev = None
         self.outputs = [None] * n_vehicles
         self.truth = None
+        # every geometry the scenario allows must lie within the range the slots are guarded for
+        centre = np.asarray(scenario.object_position, float)
+        offsets = np.array([self.model.initial[i].T_world_vehicle[:3, 3] - centre for i in range(n_vehicles)])
+        self.max_distance = scenario_max_distance(p.network, offsets, scenario.surface_offset)
+        check_geometry(p.network, self.max_distance, where=f"scenario '{scenario.name}'")
 
     # -- truth ------------------------------------------------------------------------
     def surface_vehicle_position(self, t: float) -> np.ndarray:
@@ -119,10 +158,15 @@ class World:
             T = truth["poses"][i]
             R, pos = T[:3, :3], T[:3, 3]
             acc, gyro, mag = self.imu[i].measure(R, truth["acc"][i], truth["omega"][i])
-            echo = (self.echo[i].measure(pos, R, self.obstacle_centres, self.obstacle_radii)
-                    if len(self.obstacle_radii) else np.zeros((0, 3)))
+            returns = ages = None
+            if self.scanning:
+                echo = np.full((len(self.obstacle_radii), 3), np.nan)
+                returns, ages = self.echo[i].measure(t, pos, R, self.obstacle_centres, self.obstacle_radii)
+            else:
+                echo = (self.echo[i].measure(pos, R, self.obstacle_centres, self.obstacle_radii)
+                        if len(self.obstacle_radii) else np.zeros((0, 3)))
             readings = SensorReadings(
-                t=t, acc=acc, gyro=gyro, mag=mag, pressure=self.pressure[i].measure(pos[2], rho, g), echo=echo,
+                t=self.clocks[i].local(t), echo_returns=returns, echo_ages=ages, acc=acc, gyro=gyro, mag=mag, pressure=self.pressure[i].measure(pos[2], rho, g), echo=echo,
                 q=self.encoders[i].measure(truth["q"][i]),
                 pressure_startup=self.pressure[i].initialise(rho, g, 0.0) if first else None,
                 ideal=self.ideal_distances(truth, i, t) if self.scenario.estimation == "ideal" else None)
@@ -132,18 +176,49 @@ class World:
             self.model.set_joint_references(i, out.q_ref)
 
         positions = np.vstack([truth["poses"][i][:3, 3] for i in range(self.n)] + [self.surface_vehicle_position(t)])
-        for ev in self.schedule.due(self.t_prev, t):
-            if ev[0] == "usbl_fix":
-                k = p.network.usbl_index
-                rosv_meas = self.gps.measure(positions[-1])
-                fix = rosv_meas + self.usbl.measure(positions[k] - positions[-1])
-                self.network.send(t, SURFACE, k, "usbl_fix", np.append(fix, t), positions)
-            elif ev[0] == "gd":
-                gd = self.gps.measure(positions[-1]) - self.scenario.surface_offset      # eq. 20
-                self.network.send(t, SURFACE, None, "gd", gd, positions)
+        self.surface_step(t, positions)
         self.network.flush(t, positions)
         self.t_prev = t
         self.truth = truth
+
+    def rosv_estimate(self):
+        """The surface vehicle's filtered GPS position and velocity (world frame)."""
+        pos = self.gps_filter.position()
+        return np.array([pos[0], pos[1], self._rosv_depth]), self.gps_filter.velocity()
+
+    def surface_step(self, t: float, positions) -> None:
+        """The surface vehicle and the modems' own signals for one control period (see the module notes)."""
+        p = self.p.network
+        k = p.usbl_index
+        clock = self.clocks[SURFACE]
+        meas = self.gps.measure(positions[-1])
+        self._rosv_depth = float(meas[2])
+        self.gps_filter.predict(t)
+        self.gps_filter.fix(t, meas[:2])
+        for m in self.network.surface_inbox().pop_due(t):          # USBL replies that arrived
+            if m.kind == "usbl_reply" and m.msg_id in self._usbl_pending:
+                self._fix_ready = self._usbl_pending.pop(m.msg_id)
+        for ev in self.schedule.due_timed(self.t_prev, t):
+            if ev.kind == "usbl_ping":
+                self.network.send(t, SURFACE, k, "usbl_ping", [], positions)
+            elif ev.kind == "usbl_reply":
+                if any(m.kind == "usbl_ping" for m in self.network.transponder(k).pop_due(t)):
+                    (rep_msg_id,) = {m.msg_id for m in self.network.send(t, k, SURFACE, "usbl_reply", [], positions)} or {None}
+                    if rep_msg_id is None:      # the reply copy was lost at once (random loss or collision)
+                        continue
+                    rosv, _ = self.rosv_estimate()
+                    fix = rosv + self.usbl.measure(positions[k] - positions[-1])      # eq. 38 + filtered GPS
+                    self._usbl_pending[rep_msg_id] = np.append(fix, clock.local(t))
+            elif ev.kind == "surface":
+                if self._fix_ready is not None:
+                    self.network.send(t, SURFACE, k, "usbl_fix", self._fix_ready, positions)
+                    self._fix_ready = None
+                elif t + 1e-9 >= self._gd_next:
+                    rosv, vel = self.rosv_estimate()
+                    gd = rosv - self.scenario.surface_offset                                 # eq. 20
+                    self.network.send(t, SURFACE, None, "gd", np.concatenate([gd, vel]), positions)
+                    while self._gd_next <= t + 1e-9:
+                        self._gd_next += p.gd_period
 
     def advance_thrusters(self, h: float) -> None:
         """Advance the first-order thruster dynamics over one solver step and apply the wrench."""
