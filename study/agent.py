@@ -197,7 +197,7 @@ class VehicleAgent:
             raise RuntimeError(f"vehicle {k.index + 1}: no start-up pressure reading (eq. 44) before the first period")
         if self._mahony is None:            # start-up: two-vector attitude
             R0 = MahonyFilter.attitude_from_vectors(r.acc, mag, k.sensors.H_N)
-            self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0)
+            self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
         att = self._mahony.update(r.gyro, r.acc, mag, dt)
         R_wv = att.R
         eta_obj, R_ov = est.vehicle_in_object_frame(r.q, k.dh, k.T_vehicle_base, k.T_object_grasp)

@@ -657,7 +657,7 @@ class AcousticNetwork:
             self.log[idx] = old._replace(event="collision", lost=True, cause=cause)
 
     def _prune(self, t: float) -> None:
-        horizon = t - 60.0                      # nothing lasts a minute on the air
+        horizon = t - 10.0                      # no message lasts 10 s on the air
         for lists in (self._rx, self._tx):
             for k, lst in lists.items():
                 if lst and lst[0][1] < horizon:

@@ -858,8 +858,8 @@ class MahonyFilter:
         if not norm > 0:
             raise ValueError("H_N must be a non-zero vector")
         self.mag_direction = H_N / norm
-        if mag_reference not in ("known", "horizontal"):
-            raise ValueError(f"mag_reference must be 'known' or 'horizontal', got {mag_reference!r}")
+        if mag_reference not in ("known", "horizontal", "heading"):
+            raise ValueError(f"mag_reference must be 'known', 'horizontal' or 'heading', got {mag_reference!r}")
         self.mag_reference = mag_reference
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
         self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
@@ -954,13 +954,19 @@ class MahonyFilter:
             nm = np.linalg.norm(m)
             if nm > 0:
                 v = m / nm
-                if self.mag_reference == "known":
+                if self.mag_reference in ("known", "heading"):
                     ref = self.mag_direction
                 else:
                     h = R @ v
                     ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
                 v_hat = R.T @ ref
-                omega += self.w_mag * np.cross(v, v_hat)
+                w = np.cross(v, v_hat)
+                if self.mag_reference == "heading":
+                    # the magnetometer corrects heading only: its term projected on the vertical (body
+                    # frame R^T e_z), so a residual calibration error cannot tilt roll and pitch (which
+                    # would leak gravity into the accelerometer-driven position propagation)
+                    w = float(w @ R[2]) * R[2]
+                omega += self.w_mag * w
         return omega
 
     def update(self, gyro, acc, mag, dt: float) -> Attitude:

@@ -19,7 +19,9 @@ from study.network import (
     NetworkParameters,
     Outbox,
     Schedule,
+    check_slots,
     load_network_parameters,
+    lowest_bit_rate,
 )
 from study.parameters import ParameterError, read_symbol_table
 from study.paths import PARAMS_DIR
@@ -36,6 +38,11 @@ def lossy(p: NetworkParameters, loss: float) -> NetworkParameters:
     return dataclasses.replace(p, packet_loss=loss)
 
 
+def ideal(p: NetworkParameters) -> NetworkParameters:
+    """The channel without the half-duplex rule, for tests that send overlapping messages on purpose."""
+    return dataclasses.replace(p, half_duplex=0)
+
+
 # Vehicles on a line 10 m apart at 20 m depth, the surface vehicle above vehicle 0.
 POSITIONS = np.array([[0.0, 0.0, 20.0], [10.0, 0.0, 20.0], [20.0, 0.0, 20.0],
                       [30.0, 0.0, 20.0], [0.0, 0.0, 0.0]])
@@ -44,7 +51,8 @@ POSITIONS = np.array([[0.0, 0.0, 20.0], [10.0, 0.0, 20.0], [20.0, 0.0, 20.0],
 # --------------------------------------------------------------------------- table
 def test_table_loads_and_values(net_params):
     p = net_params
-    assert p.exchange_period == 1.0
+    assert p.exchange_period >= 1.0          # the paper's 1 s cannot hold on a half-duplex channel
+    assert p.half_duplex == 1
     assert 5.0 <= p.usbl_period <= 10.0
     assert p.gd_period > p.exchange_period
     assert p.usbl_vehicle == 1 and p.usbl_index == 0
@@ -80,61 +88,180 @@ def test_from_values_rejects_bad_values(net_params):
 
 
 # --------------------------------------------------------------------------- schedule
-def test_schedule_round_robin_vehicle_one_first(net_params):
-    s = Schedule(net_params, N)
-    events = [e for e in s.due_timed(None, 10.0 - 1e-6) if e.kind == "position"]
-    assert len(events) == 10 * N
-    assert events[0].src == 0 and events[0].t == 0.0
-    # each period holds every vehicle once, in order 0, 1, 2, 3
-    for m in range(10):
-        chunk = events[m * N:(m + 1) * N]
-        assert [e.src for e in chunk] == list(range(N))
-        assert [e.t for e in chunk] == pytest.approx([m + i / N for i in range(N)])
-    # same vehicle exactly one period apart
-    t0 = [e.t for e in events if e.src == 2]
-    assert np.diff(t0) == pytest.approx(net_params.exchange_period)
+TICK = 0.1
 
 
-def test_schedule_usbl_and_gd_periods(net_params):
+def test_schedule_one_slot_per_vehicle_vehicle_one_first(net_params):
+    for n in (4, 6, 8):
+        s = Schedule(net_params, n, TICK)
+        pos = [sl for sl in s.slots if sl.kind == "position"]
+        assert [sl.src for sl in pos] == list(range(n)), f"{n} vehicles: one slot each, vehicle 1 first"
+        kinds = [sl.kind for sl in s.slots]
+        assert kinds.count("surface") == 1 and kinds.count("usbl_ping") == 1 and kinds.count("usbl_reply") == 1
+        for sl in s.slots:      # aligned with the control tick
+            assert sl.start / TICK == pytest.approx(round(sl.start / TICK), abs=1e-9), sl
+            assert sl.length / TICK == pytest.approx(round(sl.length / TICK), abs=1e-9), sl
+        assert s.frame == pytest.approx(sum(sl.length for sl in s.slots))
+    assert Schedule(net_params, 8, TICK).frame > Schedule(net_params, 4, TICK).frame
+
+
+def test_schedule_events_each_frame_and_usbl_every_period(net_params):
     p = net_params
-    s = Schedule(p, N)
+    s = Schedule(p, N, TICK)
+    F = s.frame
     events = s.due_timed(None, 60.0)
-    usbl = [e for e in events if e.kind == "usbl_fix"]
-    gd = [e for e in events if e.kind == "gd"]
-    assert all(e.src == SURFACE and e.dst == p.usbl_index for e in usbl)
-    assert all(e.src == SURFACE and e.dst is None for e in gd)
-    assert np.diff([e.t for e in usbl]) == pytest.approx(p.usbl_period)
-    assert np.diff([e.t for e in gd]) == pytest.approx(p.gd_period)
-    assert usbl[0].t == pytest.approx(p.usbl_offset)
-    assert gd[0].t == pytest.approx(p.gd_offset)
-    assert len(usbl) == math.floor((60.0 - p.usbl_offset) / p.usbl_period) + 1
-    assert not any(e.kind == "relay_fix" for e in events)
+    pos = [e for e in events if e.kind == "position"]
+    n_frames = math.floor(60.0 / F + 1e-9)
+    for m in range(n_frames):
+        chunk = [e for e in pos if m * F - 1e-9 <= e.t < (m + 1) * F - 1e-9]
+        assert [e.src for e in chunk] == list(range(N)), f"frame {m}"
+    pings = [e for e in events if e.kind == "usbl_ping"]
+    replies = [e for e in events if e.kind == "usbl_reply"]
+    assert len(pings) == math.floor((60.0 - p.usbl_offset) / p.usbl_period) + 1
+    assert len(pings) - 1 <= len(replies) <= len(pings)      # the last reply may fall after 60 s
+    # one ping per USBL period, in the frame that holds the due time
+    for j, e in enumerate(pings):
+        due = p.usbl_offset + j * p.usbl_period
+        assert due - F < e.t <= due + F, (j, e.t)
+    surface = [e for e in events if e.kind == "surface"]
+    assert all(e.src == SURFACE for e in surface) and len(surface) >= n_frames
 
 
 def test_schedule_steps_give_each_event_once(net_params):
-    s = Schedule(net_params, N)
-    dt = 0.1
+    s = Schedule(net_params, N, TICK)
     stepped = list(s.due(None, 0.0))
     for k in range(1, 301):
-        stepped += s.due((k - 1) * dt, k * dt)  # float steps, events on boundaries
-    whole = s.due(None, 300 * dt)
+        stepped += s.due((k - 1) * TICK, k * TICK)  # float steps, events on boundaries
+    whole = s.due(None, 300 * TICK)
     assert stepped == whole
     assert s.due(3.0, 3.0) == []
-    # the boundary event belongs to the interval that ends on it
-    assert ("position", 0) in s.due(0.9, 1.0)
-    assert ("position", 0) not in s.due(1.0, 1.1)
+    t1 = s.next_slot(1, 0.0)
+    assert ("position", 1) in s.due(t1 - TICK, t1)
+    assert ("position", 1) not in s.due(t1, t1 + TICK)
 
 
 def test_schedule_next_slot_and_checks(net_params):
-    s = Schedule(net_params, N)
-    assert s.next_slot(1, 0.0) == pytest.approx(0.25)
-    assert s.next_slot(1, 0.25) == pytest.approx(0.25)
-    assert s.next_slot(1, 0.3) == pytest.approx(1.25)
-    assert s.next_slot(0, 5.12) == pytest.approx(6.0)
-    with pytest.raises(ValueError, match="slot"):
-        Schedule(dataclasses.replace(net_params, bit_rate=100.0), N)
+    s = Schedule(net_params, N, TICK)
+    t1 = s.next_slot(1, 0.0)
+    assert s.next_slot(1, t1) == pytest.approx(t1)
+    assert s.next_slot(1, t1 + 0.05) == pytest.approx(t1 + s.frame)
+    with pytest.raises(ParameterError, match="bit_rate"):
+        Schedule(dataclasses.replace(net_params, bit_rate=100.0), N, TICK)
     with pytest.raises(ValueError, match="usbl_vehicle"):
-        Schedule(dataclasses.replace(net_params, usbl_vehicle=5), N)
+        Schedule(dataclasses.replace(net_params, usbl_vehicle=5), N, TICK)
+
+
+def test_analytic_check_is_clean_for_default_and_catches_a_constructed_overlap(net_params):
+    p = net_params
+    for n in (4, 6, 8):
+        s = Schedule(p, n, TICK)
+        assert check_slots(s.slots, s.frame, p.max_range, p.sound_speed) == [], f"{n} vehicles"
+    s = Schedule(p, N, TICK)
+    # move vehicle 2's slot onto the end of vehicle 1's: the guard for max_range is gone
+    slots = list(s.slots)
+    i1 = next(i for i, sl in enumerate(slots) if sl.kind == "position" and sl.src == 1)
+    prev = slots[i1 - 1]
+    slots[i1] = slots[i1]._replace(start=prev.start + prev.airtime)
+    problems = check_slots(slots, s.frame, p.max_range, p.sound_speed)
+    assert problems and any("gap" in x for x in problems), problems
+
+
+def test_schedule_that_does_not_fit_the_bit_rate_is_rejected_at_load_with_numbers(tmp_path):
+    import shutil
+
+    from study.parameters import load_parameters
+
+    folder = tmp_path / "params"
+    shutil.copytree(PARAMS_DIR, folder)
+    path = folder / TABLE_FILE
+    text = path.read_text().splitlines()
+    text = [("bit_rate,300," + line.split(",", 2)[2]) if line.startswith("bit_rate,") else line for line in text]
+    path.write_text("\n".join(text) + "\n")
+    with pytest.raises(ParameterError) as info:
+        load_parameters(folder)
+    msg = str(info.value)
+    assert "network.csv" in msg and "bit_rate" in msg, msg
+    assert "300 bit/s" in msg and "exchange_period" in msg, msg
+    assert "lowest bit rate that fits" in msg, msg
+    low = lowest_bit_rate(load_network_parameters(PARAMS_DIR), N, TICK)
+    assert f"{low:.0f} bit/s" in msg, msg
+
+
+def test_lowest_bit_rate_is_the_threshold(net_params):
+    low = lowest_bit_rate(net_params, N, TICK)
+    assert low is not None and low < net_params.bit_rate
+    Schedule(dataclasses.replace(net_params, bit_rate=low), N, TICK)
+    with pytest.raises(ParameterError):
+        Schedule(dataclasses.replace(net_params, bit_rate=low - 1.0), N, TICK)
+
+
+def test_schedule_is_collision_free_on_the_simulated_channel_for_random_geometries(net_params):
+    """Every scheduled message of 60 s, sent through the half-duplex channel with nodes placed at
+    random within max_range of each other (positions redrawn at every send): no collision."""
+    p = net_params
+    rng = np.random.default_rng(5)
+    for n in (4, 8):
+        s = Schedule(p, n, TICK)
+        net = AcousticNetwork(n, p, np.random.default_rng(1))
+        half = p.max_range / 2 / math.sqrt(3)      # nodes in a cube of diagonal max_range
+
+        for e in s.due_timed(None, 60.0):
+            pos = rng.uniform(-half, half, size=(n + 1, 3))
+            if e.kind == "position":
+                net.send(e.t, e.src, None, "position", np.zeros(7 if e.src == p.usbl_index else 3), pos)
+            elif e.kind == "usbl_ping":
+                net.send(e.t, SURFACE, p.usbl_index, "usbl_ping", [], pos)
+            elif e.kind == "usbl_reply":
+                net.send(e.t, p.usbl_index, SURFACE, "usbl_reply", [], pos)
+            else:
+                net.send(e.t, SURFACE, None, "gd", np.zeros(6), pos)
+        df = net.log_frame()
+        assert (df.event == "collision").sum() == 0, df[df.event == "collision"].head()
+        assert (df.event == "deliver").sum() > 0
+
+
+def test_deliberate_overlap_collides_both_messages_and_logs_the_cause(net_params, rng):
+    p = net_params
+    net = AcousticNetwork(N, p, rng)
+    # vehicles 0 and 2 broadcast at the same time: at vehicle 1 (10 m from both) the two receptions
+    # overlap completely, so both copies are lost there
+    net.send(1.0, 0, None, "position", [1, 2, 3], POSITIONS)
+    net.send(1.0, 2, None, "position", [4, 5, 6], POSITIONS)
+    df = net.log_frame()
+    at1 = df[(df.receiver == 1) & (df.event != "send")]
+    assert list(at1.event) == ["collision", "collision"], at1
+    assert at1.lost.all()
+    causes = list(at1.cause)
+    assert "overlap with msg 1" in causes[0] and "overlap with msg 0" in causes[1], causes
+    assert net.deliver(10.0)[1] == [], "a collided copy must never reach the receiver"
+    # vehicle 0 is transmitting while vehicle 2's message reaches it (20 m: 13 ms < airtime): half duplex
+    at0 = df[(df.receiver == 0) & (df.event != "send")]
+    assert list(at0.event) == ["collision"] and "half_duplex" in at0.cause.iloc[0], at0
+    # the same traffic on the ideal channel (half_duplex = 0) arrives
+    ideal = AcousticNetwork(N, dataclasses.replace(p, half_duplex=0), np.random.default_rng(0))
+    ideal.send(1.0, 0, None, "position", [1, 2, 3], POSITIONS)
+    ideal.send(1.0, 2, None, "position", [4, 5, 6], POSITIONS)
+    assert len(ideal.deliver(10.0)[1]) == 2
+    assert (ideal.log_frame().event == "collision").sum() == 0
+
+
+def test_late_overlap_destroys_an_earlier_copy_in_flight(net_params, rng):
+    p = net_params
+    net = AcousticNetwork(N, p, rng)
+    (first,) = net.send(0.0, 0, 3, "position", [1, 2, 3], POSITIONS)   # 30 m: heard at 3 from 20 ms
+    air = p.airtime("position")
+    net.send(0.5 * air, 2, 3, "position", [4, 5, 6], POSITIONS)        # 10 m: overlaps it at vehicle 3
+    assert net.inbox(3).pop_due(10.0) == []
+    df = net.log_frame()
+    assert set(df[df.receiver == 3].event) == {"collision"}
+
+
+def test_relayed_fix_rides_in_the_position_message(net_params, rng):
+    p = net_params
+    net = AcousticNetwork(N, p, rng)
+    msgs = net.send(0.0, 0, None, "position", [1, 2, 3, 10, 20, 30, 4.5], POSITIONS)
+    assert all(m.size_bytes == p.position_fix_bytes for m in msgs)
+    assert p.position_fix_bytes == p.header_bytes + p.position_message_bytes + p.usbl_message_bytes
 
 
 # --------------------------------------------------------------------------- timing
@@ -171,7 +298,7 @@ def test_message_is_read_only(net_params, rng):
     with pytest.raises(dataclasses.FrozenInstanceError):
         msg.t_sent = 1.0
     with pytest.raises(ValueError, match="payload"):
-        net.send(0.0, 0, 1, "position", [1.0, 2.0, 3.0, 4.0], POSITIONS)
+        net.send(0.0, 0, 1, "position", np.zeros(p_cap := net_params.capacity("position") + 1), POSITIONS)
 
 
 def test_send_validates_roles(net_params, rng):
@@ -186,12 +313,12 @@ def test_send_validates_roles(net_params, rng):
         net.send(0.0, 2, 2, "position", [0, 0, 0], POSITIONS)
     with pytest.raises(ValueError):
         net.send(0.0, 0, 1, "hello", [0, 0, 0], POSITIONS)
-    assert set(KINDS) == {"position", "usbl_fix", "relay_fix", "gd"}
+    assert set(KINDS) == {"position", "usbl_fix", "relay_fix", "gd", "usbl_ping", "usbl_reply"}
 
 
 # --------------------------------------------------------------------------- losses
 def test_no_loss_when_zero(net_params, rng):
-    net = AcousticNetwork(N, net_params, rng)
+    net = AcousticNetwork(N, ideal(net_params), rng)
     for k in range(500):
         net.send(0.01 * k, k % N, None, "position", [0, 0, 0], POSITIONS)
     df = net.log_frame()
@@ -201,7 +328,7 @@ def test_no_loss_when_zero(net_params, rng):
 
 def test_loss_rate_within_binomial_tolerance(net_params):
     loss = 0.3
-    net = AcousticNetwork(N, lossy(net_params, loss), np.random.default_rng(7))
+    net = AcousticNetwork(N, ideal(lossy(net_params, loss)), np.random.default_rng(7))
     n_send = 2000
     for k in range(n_send):
         net.send(0.01 * k, k % N, None, "position", [0, 0, 0], POSITIONS)
@@ -248,7 +375,7 @@ def test_unicast_reaches_only_its_addressee(net_params, rng):
 
 
 def test_deliver_pops_once_in_time_order(net_params, rng):
-    net = AcousticNetwork(N, net_params, rng)
+    net = AcousticNetwork(N, ideal(net_params), rng)
     # later-sent but closer message arrives first at vehicle 1
     net.send(0.00, 3, 1, "position", [3, 0, 0], POSITIONS)   # 20 m
     net.send(0.005, 0, 1, "position", [0, 0, 0], POSITIONS)  # 10 m
@@ -272,7 +399,7 @@ def test_deliver_respects_time(net_params, rng):
 
 # --------------------------------------------------------------------------- inbox isolation
 def test_inbox_holds_only_its_own_queue(net_params, rng):
-    net = AcousticNetwork(N, net_params, rng)
+    net = AcousticNetwork(N, ideal(net_params), rng)
     box = net.inbox(1)
     assert isinstance(box, Inbox)
     assert net.inbox(1) is box
@@ -315,11 +442,11 @@ def test_outbox_relay_hook(net_params, rng):
 def test_bandwidth_is_sum_of_sizes_over_time(net_params):
     p = lossy(net_params, 0.2)
     net = AcousticNetwork(N, p, np.random.default_rng(11))
-    s = Schedule(p, N)
+    s = Schedule(p, N, TICK)
     t_end = 60.0
     for e in s.due_timed(None, t_end - 1.0):  # all arrive before t_end
-        size = p.payload_capacity(e.kind)
-        net.send(e.t, e.src, e.dst, e.kind, np.zeros(size), POSITIONS)
+        if e.kind == "position":
+            net.send(e.t, e.src, e.dst, e.kind, np.zeros(p.payload_capacity(e.kind)), POSITIONS)
     bw = net.bandwidth(t_end)
     assert set(bw) == set(range(N)) | {SURFACE}
     df = net.log_frame()
@@ -330,9 +457,9 @@ def test_bandwidth_is_sum_of_sizes_over_time(net_params):
         received = arrivals.loc[arrivals["receiver"] == node, "size_bytes"].sum()
         assert bw[node].sent == pytest.approx(sent / t_end)
         assert bw[node].received == pytest.approx(received / t_end)
-    # a vehicle sends one position message per exchange period (59 s of rounds)
+    # a vehicle sends one position message per frame
     n_pos = int(((sends["src"] == 1) & (sends["kind"] == "position")).sum())
-    assert n_pos == 59
+    assert n_pos == len([e for e in s.due_timed(None, t_end - 1.0) if e.kind == "position" and e.src == 1])
     assert bw[1].sent == pytest.approx(n_pos * p.message_bytes("position") / t_end)
     # lost copies are not received
     n_copies = sum(1 if not pd.isna(d) else (N if src == SURFACE else N - 1)
@@ -346,7 +473,7 @@ def test_log_frame_columns(net_params, rng):
     net.send(0.0, 0, None, "position", [0, 0, 0], POSITIONS)
     df = net.log_frame()
     assert list(df.columns) == ["event", "time", "kind", "src", "dst", "receiver",
-                                "size_bytes", "delay", "lost", "msg_id", "t_sent"]
+                                "size_bytes", "delay", "lost", "msg_id", "t_sent", "cause"]
     assert list(df["event"]) == ["send"] + ["deliver"] * (N - 1)
     assert df["dst"].isna().all()
     assert df["receiver"].iloc[1:].tolist() == [1, 2, 3]
