@@ -29,6 +29,9 @@ BENCH_DIR = REPORTS_DIR / "bench"
 STUDIES_DIR = REPORTS_DIR / "studies"
 STEPCHECK_DIR = REPORTS_DIR / "stepcheck"
 REPORT_PDF = REPORTS_DIR / "report.pdf"
+#: [channel] alternative network tables (same schema as params/network.csv), e.g. the low-rate profile.
+NETWORK_PROFILES_DIR = PARAMS_DIR / "network_profiles"
+PROFILES_DIR = REPORTS_DIR / "profiles"   # [channel] the paper scenario on a network profile, one folder each
 
 
 def duration_tag(duration: float) -> str:
@@ -52,3 +55,11 @@ def reproduce_dirs(name: str, duration: float | None = None) -> tuple[Path, Path
         return PAPER_DIR, FIGURES_DIR
     out = REPRODUCE_DIR / (name if duration is None else name + duration_tag(duration))
     return out, out / "figures"
+
+
+def profile_dir(name: str, duration: float | None = None) -> Path:
+    """Output folder of the paper scenario on network profile ``name``: ``profiles/NAME[-<d>s]/``.
+
+    Never ``paper/``: a profile run cannot be mistaken for the paper's results.
+    """
+    return PROFILES_DIR / (name if duration is None else name + duration_tag(duration))
