@@ -53,7 +53,6 @@ __all__ = [
     "Imu",
     "MahonyFilter",
     "Attitude",
-    "FusedAttitude",
     "PressureSensor",
     "Echosounder",
     "ScanningSonar",
@@ -189,7 +188,8 @@ class SensorParameters:
     mahony_w_acc, mahony_w_mag : float
         Weights of the gravity and magnetic directions in the filter's correction.
     att_sigma_roll_pitch, att_sigma_yaw : float
-        Std of the fused attitude output model of eq. 42, deg.
+        Datasheet accuracy of the fused attitude (the eq. 42 figures), deg: the acceptance figures
+        of the filter in the tests (the eq. 42 output model itself was removed).
     pressure_bias_sigma : float
         Std of the constant pressure bias ``b_p`` of eq. 43, Pa.
     pressure_noise_sigma : float
@@ -796,7 +796,12 @@ class MahonyFilter:
     """Explicit nonlinear complementary filter on SO(3) (Mahony, Hamel, Pflimlin 2008).
 
     The paper fuses the IMU readings with this filter (its ref. [41]) and then
-    models the result as truth plus noise (eq. 42, see :class:`FusedAttitude`).
+    models the result as truth plus noise (eq. 42). The eq. 42 output model is not used here
+    (it was removed): every agent runs this filter on its own raw IMU readings, so the attitude
+    error comes from the sensors and the calibration residual, and the datasheet figures
+    ``att_sigma_*`` are the acceptance figures the filter is checked against in the tests.
+    ``mag_reference="heading"`` (used by the agents) lets the magnetometer correct the heading
+    only, so that a calibration residual cannot tilt roll and pitch.
     This class implements the filter itself, in the quaternion form of Mahony et
     al.'s explicit complementary filter with bias estimation:
 
@@ -1000,42 +1005,6 @@ class MahonyFilter:
             self.q = q / np.linalg.norm(q)
         R = self.R
         return Attitude(R, matrix_to_rpy(R))
-
-
-class FusedAttitude:
-    """Output model of the fused attitude (eq. 42): ``eta_2 + delta``.
-
-    A cheap stand-in for running :class:`MahonyFilter`: independent Gaussian noise
-    of std ``att_sigma_roll_pitch`` on roll and pitch and ``att_sigma_yaw`` on yaw
-    (the dynamic accuracy figures of the MTi class); yaw is wrapped to (-pi, pi].
-
-    Parameters
-    ----------
-    params : SensorParameters
-    rng : numpy.random.Generator
-    """
-
-    def __init__(self, params: SensorParameters, rng: np.random.Generator):
-        self.params = params
-        self.rng = rng
-
-    def measure(self, rpy) -> np.ndarray:
-        """Measured roll, pitch, yaw.
-
-        Parameters
-        ----------
-        rpy : array_like, shape (3,) or (n, 3)
-            True roll, pitch, yaw (ZYX), rad.
-
-        Returns
-        -------
-        numpy.ndarray, same shape
-        """
-        rpy = _vectors(rpy, "rpy")
-        out = rpy + self.params.att_sigma_rpy * self.rng.standard_normal(rpy.shape)
-        if self.params.att_sigma_yaw > 0:
-            out[..., 2] = np.angle(np.exp(1j * out[..., 2]))
-        return out
 
 
 # --------------------------------------------------------------------------- pressure

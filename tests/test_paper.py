@@ -106,3 +106,29 @@ def test_same_seed_gives_identical_results(paper_run, params):
     mb = metrics_mod.compute(b, sc, params)
     import json
     assert json.dumps(ma, sort_keys=True) == json.dumps(mb, sort_keys=True), "same seed, different metrics"
+
+
+def test_paper_network_log_has_zero_collisions_on_the_half_duplex_channel(paper_run, params):
+    """[channel] The default schedule keeps every transmission apart at every node."""
+    assert params.network.half_duplex == 1, "the paper run must use the half-duplex channel"
+    log = paper_run.network_log
+    collisions = log[log.event == "collision"]
+    assert len(collisions) == 0, f"{len(collisions)} collisions, first: {collisions.head(3).to_dict('records')}"
+    sends = log[log.event == "send"]
+    for kind in ("position", "usbl_ping", "usbl_reply", "usbl_fix", "gd"):
+        assert (sends.kind == kind).any(), f"no {kind!r} message in the paper run"
+    # every relayed fix rides in the USBL vehicle's position message (header + position + fix bytes)
+    k = params.network.usbl_index
+    rides = sends[(sends.kind == "position") & (sends.src == k) & (sends.size_bytes == params.network.position_fix_bytes)]
+    assert len(rides) >= (sends.kind == "usbl_fix").sum() - 1
+
+
+def test_scan_period_echosounder_avoids_both_obstacles(paper_run, paper_metrics, params):
+    """[channel] A mechanically scanned head (unlabelled returns, held per sector) still avoids both spheres."""
+    assert params.sensors.echo_scan_period > 0 and paper_run.world.scanning
+    hull = value(paper_metrics, "min_hull_obstacle_clearance")
+    obj = value(paper_metrics, "min_object_obstacle_clearance")
+    assert len(hull) == 2
+    for k in hull:
+        assert min(hull[k]) > 0.0, f"{k}: hull clearances {np.round(hull[k], 3)} m"
+        assert obj[k] > 0.0, f"{k}: object clearance {obj[k]:.3f} m"

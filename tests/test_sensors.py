@@ -23,7 +23,6 @@ from study.sensors import (
     SCHEMA,
     TABLE_FILE,
     Echosounder,
-    FusedAttitude,
     Gps,
     Imu,
     JointEncoders,
@@ -448,16 +447,6 @@ def test_mahony_agrees_with_ahrs_package(sp, env):
     assert worst < 0.25, f"known-reference filter and ahrs differ by up to {worst:.4f} deg"
 
 
-def test_fused_attitude_output_model(sp):
-    fa = FusedAttitude(sp, np.random.default_rng(49))
-    rpy = np.array([0.1, -0.2, 0.5])
-    err = fa.measure(np.tile(rpy, (N_SAMPLES, 1))) - rpy
-    assert_std(err, sp.att_sigma_rpy, "eq. 42 attitude noise")
-    assert_mean(err, 0.0, sp.att_sigma_rpy, "eq. 42 attitude noise")
-    out = FusedAttitude(sp.noiseless(), np.random.default_rng(0)).measure([0.1, 0.2, math.pi])
-    np.testing.assert_array_equal(out, [0.1, 0.2, math.pi])
-
-
 # ----------------------------------------------------------------------------
 # pressure
 # ----------------------------------------------------------------------------
@@ -587,7 +576,6 @@ def test_noiseless_yields_exact_truth(sp, env):
     np.testing.assert_allclose(acc, R.T @ (a_w - [0, 0, g]), atol=1e-14)
     np.testing.assert_array_equal(gyro, w_b)
     np.testing.assert_allclose(mag, R.T @ sp.H_N, atol=1e-12)
-    np.testing.assert_allclose(FusedAttitude(q, rng).measure([0.2, -0.3, 1.1]), [0.2, -0.3, 1.1])
     dps = PressureSensor(q, rng)
     dps.initialise(rho, g)
     assert dps.measure_depth(17.0, rho, g) == pytest.approx(17.0, abs=1e-9)
