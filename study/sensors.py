@@ -111,6 +111,9 @@ SCHEMA: Mapping[str, tuple[str, str]] = {
     "echo_beam_width": ("deg", "nonneg"),
     "echo_sigma": ("m", "nonneg"),
     "echo_fov_half_angle": ("deg", "pos"),
+    # joint encoders
+    "encoder_resolution": ("rad", "nonneg"),
+    # [channel] scanning echosounder and association
     "echo_scan_period": ("s", "nonneg"),
     "echo_gate": ("m", "pos"),
     # magnetometer calibration residual (eq. 41 compensated with an estimate)
@@ -121,8 +124,6 @@ SCHEMA: Mapping[str, tuple[str, str]] = {
     "clock_drift_sigma": ("1", "nonneg"),
     # surface vehicle GPS filter (eq. 20)
     "gps_filter_accel_sigma": ("m/s^2", "pos"),
-    # joint encoders
-    "encoder_resolution": ("rad", "nonneg"),
 }
 
 #: Symbols set to zero by :meth:`SensorParameters.noiseless` (``W`` becomes the identity).
@@ -529,6 +530,13 @@ def calibration_estimate(params: SensorParameters, rng: np.random.Generator) -> 
     ``N(0, mag_cal_soft_iron_sigma^2)`` and every component of ``e_H`` from
     ``N(0, mag_cal_hard_iron_sigma^2)``, once per vehicle.
 
+    Parameters
+    ----------
+    params : SensorParameters
+        True ``W``, ``H_d`` and the residual figures.
+    rng : numpy.random.Generator
+        Source of the residual, seeded by the caller.
+
     Returns
     -------
     W_est : (3, 3), H_d_est : (3,)
@@ -546,6 +554,13 @@ class Clock:
     time stamp a node writes (message headers, fix times) and every time it compares them with
     (its control loop time) is its own local clock, so an offset between two nodes appears as
     an error of the fix-lag compensation and of the G_d extrapolation.
+
+    Parameters
+    ----------
+    params : SensorParameters
+        ``clock_offset_sigma`` and ``clock_drift_sigma``.
+    rng : numpy.random.Generator
+        Source of the offset and drift, seeded by the caller.
     """
 
     def __init__(self, params: SensorParameters, rng: np.random.Generator):
@@ -553,6 +568,7 @@ class Clock:
         self.drift = float(params.clock_drift_sigma * rng.standard_normal())
 
     def local(self, t: float) -> float:
+        """The node's clock reading at true time ``t`` (s)."""
         return self.offset + (1.0 + self.drift) * float(t)
 
 
@@ -1315,6 +1331,19 @@ class ScanningSonar:
 
     def measure(self, t: float, p_vehicle, R_wb, sphere_centres, radii) -> tuple[np.ndarray, np.ndarray]:
         """Ping the sectors the head passed in ``(t_prev, t]``; return the held returns.
+
+        Parameters
+        ----------
+        t : float
+            Current time (s).
+        p_vehicle : array_like, shape (3,)
+            Vehicle (head) position in the world frame, m.
+        R_wb : array_like, shape (3, 3)
+            Body-to-world rotation.
+        sphere_centres : array_like, shape (m, 3)
+            Obstacle centres, world frame, m.
+        radii : array_like, shape (m,)
+            Obstacle radii, m.
 
         Returns
         -------
