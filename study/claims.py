@@ -116,8 +116,11 @@ def _grasp(m, p):
 
 def _neighbour_error(m, p):
     e = _v(m, "estimation_error")["neighbour_vectors"]
-    return [("estimation_error neighbour_vectors rms", e["rms"], 0.02),
-            ("estimation_error neighbour_vectors max", e["max"], 0.2)]
+    # [channel] the magnetometer is compensated with a calibration estimate (residual hard/soft iron),
+    # so the heading error is of the datasheet's 1 deg RMS (3 deg at most): about 0.09 m typical and
+    # 0.26 m at most over the 5 m neighbour distances
+    return [("estimation_error neighbour_vectors rms", e["rms"], 0.15),
+            ("estimation_error neighbour_vectors max", e["max"], 0.3)]
 
 
 def _world_error(m, p):
@@ -159,8 +162,9 @@ CLAIMS: tuple[Claim, ...] = (
           "0.1 rad (about 6 deg) of roll or pitch", _tilt),
     Claim("grasps_hold", "The rigid grasps hold.", "<", "m or rad",
           "a weld drifting beyond 1e-8 would mean the solver lost the constraints", _grasp),
-    Claim("neighbour_estimation", "The neighbour distance vectors (eq. 16-18) are estimated to a few cm.", "<", "m",
-          "attitude error times distance: rms below 2 cm, max below 20 cm", _neighbour_error),
+    Claim("neighbour_estimation", "The neighbour distance vectors (eq. 16-18) are estimated to about a decimetre.", "<",
+          "m", "heading error of a calibrated magnetometer (1 deg RMS, 3 deg at most) times distance: "
+          "rms below 15 cm, max below 30 cm", _neighbour_error),
     Claim("world_estimation", "The world position (eq. 19) is estimated to decimetres.", "<", "m",
           "GPS (5 cm) + USBL + propagation between fixes: rms below 0.3 m", _world_error),
 )

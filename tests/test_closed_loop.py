@@ -38,12 +38,17 @@ def test_hold_for_60_s_with_sensors_and_decentralized_estimation(hold_run, param
 def test_estimation_errors_bounded_with_noise(hold_run):
     df = hold_run.timeseries
     for i in range(1, 5):
-        # neighbour vectors: attitude error (~1e-3 rad) times 3-5 m plus encoder quantisation
+        # neighbour vectors: heading error times 3-5 m plus encoder quantisation. [channel] the
+        # magnetometer is compensated with a calibration estimate (residual 0.3 uT, 0.5 %), so the
+        # heading error is of the datasheet's 1 deg RMS, not the 0.15 deg of a perfect calibration:
+        # 3 deg (0.052 rad) x 5 m = 0.26 m at most, about 1 deg x 5 m = 0.09 m typically
         e = df[f"v{i}_dnb_err"].dropna()
-        assert e.max() < 0.15 and e.median() < 0.02, f"vehicle {i}: neighbour-vector error max {e.max():.3f} m"
-        # attitude estimate (Mahony) against truth
+        assert e.max() < 0.3 and e.median() < 0.15, \
+            f"vehicle {i}: neighbour-vector error max {e.max():.3f} m, median {e.median():.3f} m"
+        # attitude estimate (Mahony, heading-only magnetometer correction) against truth: within three
+        # times the datasheet's 1 deg RMS heading accuracy (params/sensors.csv att_sigma_yaw)
         att = np.abs(((df[f"v{i}_est_yaw"] - df[f"v{i}_yaw"] + np.pi) % (2 * np.pi)) - np.pi).iloc[50:].max()
-        assert att < 0.02, f"vehicle {i}: yaw estimate error {att:.4f} rad after 5 s"
+        assert att < np.radians(3.0), f"vehicle {i}: yaw estimate error {att:.4f} rad after 5 s"
         # world position: USBL fixes through a GPS of 1 m (params/sensors.csv), so errors of a few sigma
         pos = np.hypot(df[f"v{i}_est_x"] - df[f"v{i}_x"], df[f"v{i}_est_y"] - df[f"v{i}_y"]).dropna()
         assert pos.max() < 4.0, f"vehicle {i}: horizontal position error {pos.max():.2f} m"

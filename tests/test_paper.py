@@ -89,7 +89,9 @@ def test_avoidance_is_smooth(paper_metrics, params):
 
 
 def test_grasps_hold_and_estimation_errors_are_bounded(paper_metrics, params):
-    # neighbour vectors from the object frame (eq. 16-18): attitude error x distance, a few cm;
+    # neighbour vectors from the object frame (eq. 16-18): heading error x distance; [channel] with the
+    # magnetometer calibration residual the heading error is of the datasheet's 1 deg RMS (3 deg at most):
+    # about 0.09 m typical and 0.26 m at most over 5 m (thresholds in study.claims);
     # world position from relayed USBL fixes (eq. 19): GPS 5 cm + USBL + propagation, decimetres
     assert_claims(paper_metrics, params, "grasps_hold", "neighbour_estimation", "world_estimation")
 
