@@ -4,20 +4,21 @@ A profile is a complete network table (same schema as ``params/network.csv``) th
 default one; everything else stays as shipped. ``lowrate`` runs the channel at 500 bit/s with the
 paper's upper Delta T of 10 s and G_d every 20 s (every choice is stated in its rows).
 
-``python -m study.profiles lowrate [--duration S]`` prints the schedule, runs the paper scenario on
-the profile and writes ``reports/paper_NAME/`` (``metrics.json``, ``timeseries.csv``,
-``network_log.csv``).
+``python -m study.profiles lowrate [--params FOLDER] [--duration S]`` prints the schedule, runs the
+paper scenario on the profile and writes ``reports/profiles/NAME[-<d>s]/`` (``metrics.json``,
+``timeseries.csv``, ``network_log.csv``, ``summary.json``) atomically through
+:class:`study.outputs.AtomicOutputs`, never over ``reports/paper/``. Exit status as for
+``python -m study`` (:mod:`study.exits`).
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 
 from study.network import SCHEMA, NetworkParameters, Schedule, channel_summary, n_vehicles_of
 from study.parameters import ParameterError, load_parameters, read_symbol_table
-from study.paths import NETWORK_PROFILES_DIR, REPORTS_DIR
+from study.paths import NETWORK_PROFILES_DIR, profile_dir
 
 
 def load_profile(name: str, parameters=None):
@@ -35,36 +36,75 @@ def load_profile(name: str, parameters=None):
     return dataclasses.replace(p, network=net)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m study.profiles", description=__doc__.split("\n")[0])
-    ap.add_argument("name")
-    ap.add_argument("--duration", type=float, default=None)
-    args = ap.parse_args(argv)
-    try:
-        p = load_profile(args.name)
-    except ParameterError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print("\n".join(channel_summary(p)))
+def build_parser() -> argparse.ArgumentParser:
+    from study.cli import add_duration_option, add_params_option
+    from study.exits import EXIT_CODES_HELP
+    ap = argparse.ArgumentParser(prog="python -m study.profiles", description=__doc__.split("\n")[0],
+                                 epilog=EXIT_CODES_HELP)
+    ap.add_argument("name", help="network profile (params/network_profiles/NAME.csv)")
+    add_params_option(ap)
+    add_duration_option(ap, None, "simulated time instead of the paper scenario's; results then go to "
+                        "reports/profiles/NAME-<d>s/")
+    ap.set_defaults(func=_cmd_profile)
+    return ap
+
+
+def _cmd_profile(args) -> int:
+    """Run the paper scenario on profile ``args.name`` and write ``reports/profiles/NAME[-<d>s]/`` atomically."""
+    from study import exits
     from study import metrics as metrics_mod
-    from study.runner import run_scenario
-    r = run_scenario("paper", parameters=p, duration=args.duration, progress=True)
-    out = REPORTS_DIR / f"paper_{args.name}"
-    tmp = out.with_name(out.name + ".partial")
-    tmp.mkdir(parents=True, exist_ok=True)
-    r.timeseries.to_csv(tmp / "timeseries.csv", index=False)
-    r.network_log.to_csv(tmp / "network_log.csv", index=False)
-    m = metrics_mod.compute(r.timeseries, r.scenario, p, r.network_log)
-    m["network_profile"] = args.name
-    m["collisions"] = int((r.network_log.event == "collision").sum())
-    m["failure"] = r.failure
-    (tmp / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
-    import shutil
-    if out.exists():
-        shutil.rmtree(out)
-    tmp.rename(out)
-    print(f"{'completed' if r.failure is None else 'FAILED: ' + r.failure}; collisions {m['collisions']}; {out}")
-    return 0 if r.failure is None else 1
+    from study.cli import load_common
+    from study.outputs import AtomicOutputs, provenance, write_json
+    from study.runner import _run_summary, _write_run, run_scenario
+    from study.scenario import load_scenario
+    base, _ = load_common(args)
+    p = load_profile(args.name, base)
+    sc = load_scenario("paper")
+    duration = args.duration
+    if duration is not None and abs(float(duration) - sc.duration) < 1e-9:
+        duration = None
+    target = profile_dir(args.name, duration)
+    print("\n".join(channel_summary(p)))
+    print(f"scenario 'paper' on network profile '{args.name}'; "
+          f"{sc.duration if duration is None else duration:g} s simulated -> {target}")
+    with AtomicOutputs(target) as out:
+        try:
+            r = run_scenario(sc, parameters=p, duration=duration, progress=True)
+        except exits.Interrupted as exc:
+            if exc.result is not None:
+                _write_run(out.path, exc.result)
+                exc.folder = out.abandon(exc.message, _run_summary(exc.result, p, sc, provenance))
+            raise
+        _write_run(out.path, r)
+        summary = _run_summary(r, p, sc, provenance)
+        summary["network_profile"] = args.name
+        summary["collisions"] = int((r.network_log.event == "collision").sum())
+        if r.failure is not None:
+            raise exits.RunFailed(r.failure, out.abandon(r.failure, summary))
+        out.stage = "computing the metrics"
+        m = metrics_mod.compute(r.timeseries, r.scenario, p, r.network_log)
+        m["network_profile"] = args.name
+        m["collisions"] = summary["collisions"]
+        write_json(out.path / "metrics.json", m)
+        out.commit(summary)
+    print(f"  completed; collisions {summary['collisions']}; files in {target}")
+    return exits.EXIT_OK
+
+
+def main(argv=None) -> int:
+    """Exit status as for ``python -m study`` (0 completed, 1 failed, 2 bad input, 130 interrupted)."""
+    from study import exits
+    from study.cli import _dispatch
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        with exits.sigint_guard():
+            return _dispatch(args)
+    except KeyboardInterrupt:
+        print("\ninterrupted by Ctrl-C", file=sys.stderr)
+        return exits.EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":
