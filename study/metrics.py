@@ -192,7 +192,9 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     perr = np.concatenate([np.linalg.norm(df[[f"v{i}_est_{c}" for c in "xyz"]].to_numpy() - P[i - 1], axis=1)
                            for i in range(1, n + 1)])
     perr = perr[np.isfinite(perr)]
-    est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))), "max": float(perr.max())}
+    # NaN (as err_stats) when no estimate exists yet: a run shorter than the first USBL fix
+    est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))) if perr.size else float("nan"),
+                             "max": float(perr.max()) if perr.size else float("nan")}
     m["estimation_error"] = _m(est, "m", "estimated against true distance vectors (Table 4) and world positions")
     inside = np.all([np.linalg.norm(P[i] - gd_end, axis=1) <= R for i in range(n)], axis=0)
     outside = np.flatnonzero(~inside)
