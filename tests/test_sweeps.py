@@ -197,7 +197,8 @@ def test_overrides_go_through_the_table_validation():
 @pytest.mark.slow
 def test_smoke_local_pool_and_dask_cluster_give_identical_results(studies_dir, monkeypatch):
     pytest.importorskip("distributed")
-    spec = replace(load_study("smoke"), duration=1.0)      # 1 s instead of 4 s: identity does not need length
+    spec = replace(load_study("smoke"), duration=2.0)      # 2 s instead of 4 s: identity does not need length;
+    # [channel] the first USBL fix reaches vehicle 1 at about 1.3 s (ping 0 s, reply 0.4 s, surface slot 1.1 s)
     local = sweep(spec, workers=2, progress=False)
     assert local["completed"] and local["n_done"] == 3, local
     a = Store("smoke").read_table()
