@@ -53,9 +53,11 @@ __all__ = [
     "Imu",
     "MahonyFilter",
     "Attitude",
-    "FusedAttitude",
     "PressureSensor",
     "Echosounder",
+    "ScanningSonar",
+    "Clock",
+    "calibration_estimate",
     "JointEncoders",
     "compensate_magnetometer",
     "per_sample_sigma",
@@ -111,6 +113,17 @@ SCHEMA: Mapping[str, tuple[str, str]] = {
     "echo_fov_half_angle": ("deg", "pos"),
     # joint encoders
     "encoder_resolution": ("rad", "nonneg"),
+    # [channel] scanning echosounder and association
+    "echo_scan_period": ("s", "nonneg"),
+    "echo_gate": ("m", "pos"),
+    # magnetometer calibration residual (eq. 41 compensated with an estimate)
+    "mag_cal_hard_iron_sigma": ("uT", "nonneg"),
+    "mag_cal_soft_iron_sigma": ("1", "nonneg"),
+    # clocks of the nodes
+    "clock_offset_sigma": ("s", "nonneg"),
+    "clock_drift_sigma": ("1", "nonneg"),
+    # surface vehicle GPS filter (eq. 20)
+    "gps_filter_accel_sigma": ("m/s^2", "pos"),
 }
 
 #: Symbols set to zero by :meth:`SensorParameters.noiseless` (``W`` becomes the identity).
@@ -120,7 +133,8 @@ _NOISE_SYMBOLS = (
     "acc_bias_sigma", "gyro_noise_density", "gyro_bias_sigma", "mag_noise_sigma",
     "H_d_x", "H_d_y", "H_d_z", "att_sigma_roll_pitch", "att_sigma_yaw",
     "pressure_bias_sigma", "pressure_noise_sigma", "echo_beam_width", "echo_sigma",
-    "encoder_resolution",
+    "encoder_resolution", "mag_cal_hard_iron_sigma", "mag_cal_soft_iron_sigma",
+    "clock_offset_sigma", "clock_drift_sigma",
 )
 
 
@@ -175,7 +189,8 @@ class SensorParameters:
     mahony_w_acc, mahony_w_mag : float
         Weights of the gravity and magnetic directions in the filter's correction.
     att_sigma_roll_pitch, att_sigma_yaw : float
-        Std of the fused attitude output model of eq. 42, deg.
+        Datasheet accuracy of the fused attitude (the eq. 42 figures), deg: the acceptance figures
+        of the filter in the tests (the eq. 42 output model itself was removed).
     pressure_bias_sigma : float
         Std of the constant pressure bias ``b_p`` of eq. 43, Pa.
     pressure_noise_sigma : float
@@ -194,6 +209,18 @@ class SensorParameters:
         Half-angle of the echosounder's detection cone about body x, deg.
     encoder_resolution : float
         Quantisation step of the joint encoders, rad (0: no quantisation).
+    echo_scan_period : float
+        Time of one revolution of the scanning head, s (0: the idealised field of view of the
+        first version, every obstacle seen at every period, labelled).
+    echo_gate : float
+        Association gate of the agent's obstacle tracks, m.
+    mag_cal_hard_iron_sigma, mag_cal_soft_iron_sigma : float
+        Std of the residual error of the magnetometer calibration (hard iron per axis, uT; each
+        element of W, 1): the agent compensates with truth plus this error.
+    clock_offset_sigma, clock_drift_sigma : float
+        Std of each node's clock offset (s) and drift (1), drawn once per node.
+    gps_filter_accel_sigma : float
+        Process noise of the surface vehicle's GPS filter, m/s^2.
     """
 
     usbl_sigma_range_rel: float
@@ -238,6 +265,13 @@ class SensorParameters:
     echo_sigma: float
     echo_fov_half_angle: float
     encoder_resolution: float
+    echo_scan_period: float = 0.0
+    echo_gate: float = 5.0
+    mag_cal_hard_iron_sigma: float = 0.0
+    mag_cal_soft_iron_sigma: float = 0.0
+    clock_offset_sigma: float = 0.0
+    clock_drift_sigma: float = 0.0
+    gps_filter_accel_sigma: float = 0.01
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -488,6 +522,56 @@ def compensate_magnetometer(m, W, H_d) -> np.ndarray:
     return np.linalg.solve(W, (m - np.asarray(H_d, dtype=float)).T).T
 
 
+def calibration_estimate(params: SensorParameters, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The magnetometer calibration a vehicle carries: truth plus a residual error (eq. 41).
+
+    A real vehicle knows ``W`` and ``H_d`` only from a calibration manoeuvre. The estimate is
+    ``W + E_W`` and ``H_d + e_H`` with every element of ``E_W`` drawn from
+    ``N(0, mag_cal_soft_iron_sigma^2)`` and every component of ``e_H`` from
+    ``N(0, mag_cal_hard_iron_sigma^2)``, once per vehicle.
+
+    Parameters
+    ----------
+    params : SensorParameters
+        True ``W``, ``H_d`` and the residual figures.
+    rng : numpy.random.Generator
+        Source of the residual, seeded by the caller.
+
+    Returns
+    -------
+    W_est : (3, 3), H_d_est : (3,)
+    """
+    W = np.array(params.W) + params.mag_cal_soft_iron_sigma * rng.standard_normal((3, 3))
+    H = np.array(params.H_d) + params.mag_cal_hard_iron_sigma * rng.standard_normal(3)
+    return _ro(W, (3, 3)), _ro(H, (3,))
+
+
+class Clock:
+    """Local clock of one node: ``local(t) = offset + (1 + drift) t``.
+
+    Offset and drift are drawn once per node from ``N(0, clock_offset_sigma^2)`` and
+    ``N(0, clock_drift_sigma^2)`` (both zero in the shipped table: synchronised clocks). Every
+    time stamp a node writes (message headers, fix times) and every time it compares them with
+    (its control loop time) is its own local clock, so an offset between two nodes appears as
+    an error of the fix-lag compensation and of the G_d extrapolation.
+
+    Parameters
+    ----------
+    params : SensorParameters
+        ``clock_offset_sigma`` and ``clock_drift_sigma``.
+    rng : numpy.random.Generator
+        Source of the offset and drift, seeded by the caller.
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator):
+        self.offset = float(params.clock_offset_sigma * rng.standard_normal())
+        self.drift = float(params.clock_drift_sigma * rng.standard_normal())
+
+    def local(self, t: float) -> float:
+        """The node's clock reading at true time ``t`` (s)."""
+        return self.offset + (1.0 + self.drift) * float(t)
+
+
 # --------------------------------------------------------------------------- USBL, GPS, modem
 class Usbl:
     """USBL fix of a modem relative to the transducer (eq. 38).
@@ -728,7 +812,12 @@ class MahonyFilter:
     """Explicit nonlinear complementary filter on SO(3) (Mahony, Hamel, Pflimlin 2008).
 
     The paper fuses the IMU readings with this filter (its ref. [41]) and then
-    models the result as truth plus noise (eq. 42, see :class:`FusedAttitude`).
+    models the result as truth plus noise (eq. 42). The eq. 42 output model is not used here
+    (it was removed): every agent runs this filter on its own raw IMU readings, so the attitude
+    error comes from the sensors and the calibration residual, and the datasheet figures
+    ``att_sigma_*`` are the acceptance figures the filter is checked against in the tests.
+    ``mag_reference="heading"`` (used by the agents) lets the magnetometer correct the heading
+    only, so that a calibration residual cannot tilt roll and pitch.
     This class implements the filter itself, in the quaternion form of Mahony et
     al.'s explicit complementary filter with bias estimation:
 
@@ -790,8 +879,8 @@ class MahonyFilter:
         if not norm > 0:
             raise ValueError("H_N must be a non-zero vector")
         self.mag_direction = H_N / norm
-        if mag_reference not in ("known", "horizontal"):
-            raise ValueError(f"mag_reference must be 'known' or 'horizontal', got {mag_reference!r}")
+        if mag_reference not in ("known", "horizontal", "heading"):
+            raise ValueError(f"mag_reference must be 'known', 'horizontal' or 'heading', got {mag_reference!r}")
         self.mag_reference = mag_reference
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
         self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
@@ -886,13 +975,19 @@ class MahonyFilter:
             nm = np.linalg.norm(m)
             if nm > 0:
                 v = m / nm
-                if self.mag_reference == "known":
+                if self.mag_reference in ("known", "heading"):
                     ref = self.mag_direction
                 else:
                     h = R @ v
                     ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
                 v_hat = R.T @ ref
-                omega += self.w_mag * _cross3(v, v_hat)
+                w = _cross3(v, v_hat)
+                if self.mag_reference == "heading":
+                    # the magnetometer corrects heading only: its term projected on the vertical (body
+                    # frame R^T e_z), so a residual calibration error cannot tilt roll and pitch (which
+                    # would leak gravity into the accelerometer-driven position propagation)
+                    w = float(w @ R[2]) * R[2]
+                omega += self.w_mag * w
         return omega
 
     def update(self, gyro, acc, mag, dt: float) -> Attitude:
@@ -926,42 +1021,6 @@ class MahonyFilter:
             self.q = q / np.linalg.norm(q)
         R = self.R
         return Attitude(R, matrix_to_rpy(R))
-
-
-class FusedAttitude:
-    """Output model of the fused attitude (eq. 42): ``eta_2 + delta``.
-
-    A cheap stand-in for running :class:`MahonyFilter`: independent Gaussian noise
-    of std ``att_sigma_roll_pitch`` on roll and pitch and ``att_sigma_yaw`` on yaw
-    (the dynamic accuracy figures of the MTi class); yaw is wrapped to (-pi, pi].
-
-    Parameters
-    ----------
-    params : SensorParameters
-    rng : numpy.random.Generator
-    """
-
-    def __init__(self, params: SensorParameters, rng: np.random.Generator):
-        self.params = params
-        self.rng = rng
-
-    def measure(self, rpy) -> np.ndarray:
-        """Measured roll, pitch, yaw.
-
-        Parameters
-        ----------
-        rpy : array_like, shape (3,) or (n, 3)
-            True roll, pitch, yaw (ZYX), rad.
-
-        Returns
-        -------
-        numpy.ndarray, same shape
-        """
-        rpy = _vectors(rpy, "rpy")
-        out = rpy + self.params.att_sigma_rpy * self.rng.standard_normal(rpy.shape)
-        if self.params.att_sigma_yaw > 0:
-            out[..., 2] = np.angle(np.exp(1j * out[..., 2]))
-        return out
 
 
 # --------------------------------------------------------------------------- pressure
@@ -1213,6 +1272,119 @@ def _cross3(a, b) -> np.ndarray:
     a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+class ScanningSonar:
+    """Mechanically scanned head: one beam, rotating in the vehicle's x-y plane (sec. 3.3.4).
+
+    The head turns through 360 deg about body z in ``echo_scan_period`` and pings once per
+    sector of ``echo_beam_width`` (36 sectors at 10 deg). A ping looks along the sector's axis
+    ``u = (cos a, sin a, 0)`` (body frame) and returns the range of the *first* echo inside its
+    cone of half-angle ``echo_beam_width / 2``: the nearest sphere surface along the cone ray
+    closest to each sphere, so a nearer obstacle hides a farther one in the same beam. Ranges
+    outside ``[echo_min_range, echo_max_range]`` give no echo. The reported vector is the
+    measured range (noise ``echo_sigma``) along the beam axis: the direction error is up to half
+    the beam width, as for the real device.
+
+    Between sweeps the head holds the last return of every sector (a ping without echo clears
+    its sector). Returns carry no label: which obstacle an echo came from is for the agent to
+    work out (:class:`study.estimation.ObstacleTracker`). Each held return has an age (time
+    since its ping) so that the agent can compensate its own motion since.
+
+    Parameters
+    ----------
+    params : SensorParameters (``echo_scan_period`` > 0)
+    rng : numpy.random.Generator
+    phase : float, default 0.0
+        Head angle at t = 0 (rad).
+    """
+
+    def __init__(self, params: SensorParameters, rng: np.random.Generator, phase: float = 0.0):
+        if not params.echo_scan_period > 0:
+            raise ValueError("ScanningSonar needs echo_scan_period > 0")
+        if not params.echo_beam_width > 0:
+            raise ValueError("ScanningSonar needs echo_beam_width > 0")
+        self.params = params
+        self.rng = rng
+        self.n_sectors = max(1, int(round(360.0 / params.echo_beam_width)))
+        self.angles = phase + 2.0 * math.pi * np.arange(self.n_sectors) / self.n_sectors
+        self.returns = np.full((self.n_sectors, 3), np.nan)
+        self.stamps = np.full(self.n_sectors, np.nan)
+        self._t_prev = None
+
+    def _ping(self, p, R, u_body, centres, radii) -> float:
+        par = self.params
+        u = R @ u_body
+        half = 0.5 * par.echo_beam_width_rad
+        best = math.inf
+        for c, r in zip(centres, radii):
+            v = c - p
+            dist = float(np.linalg.norm(v))
+            if dist <= r:
+                return math.nan                      # inside an obstacle: no sensible echo
+            psi = math.acos(max(-1.0, min(1.0, float(v @ u) / dist)))
+            alpha = math.asin(r / dist)
+            if psi > alpha + half:
+                continue
+            phi = max(psi - half, 0.0)               # cone ray closest to the sphere centre
+            s = dist * math.sin(phi)
+            if s > r:
+                continue
+            rng_hit = dist * math.cos(phi) - math.sqrt(max(r * r - s * s, 0.0))
+            best = min(best, rng_hit)
+        if not (par.echo_min_range <= best <= par.echo_max_range):
+            return math.nan
+        return best
+
+    def measure(self, t: float, p_vehicle, R_wb, sphere_centres, radii) -> tuple[np.ndarray, np.ndarray]:
+        """Ping the sectors the head passed in ``(t_prev, t]``; return the held returns.
+
+        Parameters
+        ----------
+        t : float
+            Current time (s).
+        p_vehicle : array_like, shape (3,)
+            Vehicle (head) position in the world frame, m.
+        R_wb : array_like, shape (3, 3)
+            Body-to-world rotation.
+        sphere_centres : array_like, shape (m, 3)
+            Obstacle centres, world frame, m.
+        radii : array_like, shape (m,)
+            Obstacle radii, m.
+
+        Returns
+        -------
+        returns : (n_sectors, 3) body-frame vectors vehicle -> echo point, NaN rows = no echo held
+        ages : (n_sectors,) time since each held return's ping, s (NaN = none)
+        """
+        p = np.asarray(p_vehicle, float).reshape(3)
+        R = _rotation(R_wb, "R_wb").reshape(3, 3)
+        c = np.asarray(sphere_centres, float).reshape(-1, 3)
+        r = np.asarray(radii, float).reshape(-1)
+        T = self.params.echo_scan_period
+        n = self.n_sectors
+        t = float(t)
+        if self._t_prev is None:
+            swept = np.array([0])                    # the head starts at sector 0
+        else:
+            k0 = math.floor(self._t_prev / T * n + 1e-9)
+            k1 = math.floor(t / T * n + 1e-9)
+            swept = np.arange(k0 + 1, k1 + 1) % n
+            if len(swept) > n:
+                swept = np.arange(n)
+        self._t_prev = t
+        noise = self.rng.standard_normal(n)
+        for k in np.unique(swept):
+            a = self.angles[k]
+            u_b = np.array([math.cos(a), math.sin(a), 0.0])
+            rho = self._ping(p, R, u_b, c, r)
+            if math.isfinite(rho):
+                self.returns[k] = (rho + self.params.echo_sigma * noise[k]) * u_b
+                self.stamps[k] = t
+            else:
+                self.returns[k] = np.nan
+                self.stamps[k] = np.nan
+        return self.returns.copy(), t - self.stamps
 
 
 def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
