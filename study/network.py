@@ -1202,8 +1202,14 @@ def check_geometry(params: NetworkParameters, max_distance: float, where: str = 
 
 
 def n_vehicles_of(parameters) -> int:
-    """Number of vehicles of the model: one per grasp of ``grasps.csv``."""
-    return int(np.asarray(parameters.grasps.position).reshape(-1, 3).shape[0])
+    """Vehicle count the parameter tables are checked for at load: the paper's swarm (4 corner grasps).
+
+    ``grasps.csv`` also holds the long-face grasps of the 6- and 8-vehicle layouts, so its row count is not
+    the swarm size. A scenario that asks for another count gets its own schedule, checked (and rejected
+    with a :class:`ScheduleError`) when its world is built, before anything simulates.
+    """
+    from study.parameters import N_PAPER_VEHICLES
+    return N_PAPER_VEHICLES
 
 
 def check_parameters(parameters) -> Schedule:

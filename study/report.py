@@ -813,7 +813,7 @@ def _model_section(doc: _Doc, data: ReportData, figdir: Path):
                  + ", ".join(f"{k}: {_fmt(v)} m" for k, v in diffs.items())
                  + f"; metrics within their test tolerances: {_fmt(st.get('metrics_within_tolerance'))}.")
     else:
-        doc.para("Step evidence: none stored. The step-size comparison of the [speed] work (the paper scenario at "
+        doc.para("Step evidence: none stored. `make stepcheck` (python -m study stepcheck: the paper scenario at "
                  "h, h/2 and h/4) writes reports/stepcheck/summary.json; rebuild the report after running it.")
 
 
