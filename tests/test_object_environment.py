@@ -60,7 +60,13 @@ def _clearance(result, params):
 
 
 @pytest.mark.slow
-def test_layer_lifts_the_object_clear_of_the_boulder_and_the_claims_hold(params):
+def test_layer_lifts_the_object_clear_of_the_boulder_and_the_claims_hold():
+    """The boulder lies below the object. The default echosounder since [channel] is a horizontal scanning
+    head (``echo_scan_period`` > 0), which cannot see below the vehicle, so the layer would get no echo of
+    it; this test runs the field-of-view echosounder (``echo_scan_period = 0``, the multibeam-like model of
+    sec. 3.3.4), as an I-AUV working over the seabed would carry a downward-looking sonar."""
+    from study.parameters import load_parameters
+    params = load_parameters(overrides={("sensors.csv", "echo_scan_period"): 0.0})
     sc = load_scenario("boulder")
     with_layer = run_scenario(sc, parameters=params)
     without = run_scenario(dataclasses.replace(sc, object_environment=False), parameters=params)
