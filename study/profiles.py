@@ -54,8 +54,8 @@ def _cmd_profile(args) -> int:
     from study import exits
     from study import metrics as metrics_mod
     from study.cli import load_common
-    from study.outputs import AtomicOutputs, provenance, write_json
-    from study.runner import _run_summary, _write_run, run_scenario
+    from study.outputs import AtomicOutputs, write_json
+    from study.runner import run_into
     from study.scenario import load_scenario
     base, _ = load_common(args)
     p = load_profile(args.name, base)
@@ -68,19 +68,9 @@ def _cmd_profile(args) -> int:
     print(f"scenario 'paper' on network profile '{args.name}'; "
           f"{sc.duration if duration is None else duration:g} s simulated -> {target}")
     with AtomicOutputs(target) as out:
-        try:
-            r = run_scenario(sc, parameters=p, duration=duration, progress=True)
-        except exits.Interrupted as exc:
-            if exc.result is not None:
-                _write_run(out.path, exc.result)
-                exc.folder = out.abandon(exc.message, _run_summary(exc.result, p, sc, provenance))
-            raise
-        _write_run(out.path, r)
-        summary = _run_summary(r, p, sc, provenance)
-        summary["network_profile"] = args.name
-        summary["collisions"] = int((r.network_log.event == "collision").sum())
-        if r.failure is not None:
-            raise exits.RunFailed(r.failure, out.abandon(r.failure, summary))
+        r, summary = run_into(out, sc, p, duration, lambda res: {
+            "network_profile": args.name,
+            "collisions": int((res.network_log.event == "collision").sum())})
         out.stage = "computing the metrics"
         m = metrics_mod.compute(r.timeseries, r.scenario, p, r.network_log)
         m["network_profile"] = args.name

@@ -310,7 +310,7 @@ def run_and_write(scenario, duration: float | None = None, parameters=None) -> R
     and Ctrl-C raises :class:`study.exits.Interrupted`; both keep the previous folder untouched and
     leave what was computed in ``runs/NAME[-<d>s].partial-<time>/`` with ``completed: false``.
     """
-    from study.outputs import AtomicOutputs, provenance
+    from study.outputs import AtomicOutputs
     from study.paths import run_dir
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     p = load_parameters() if parameters is None else parameters
@@ -320,24 +320,37 @@ def run_and_write(scenario, duration: float | None = None, parameters=None) -> R
     T = sc.duration if duration is None else float(duration)
     print(f"scenario '{sc.name}': {sc.description}; {T:g} s simulated -> {target}")
     with AtomicOutputs(target) as out:
-        try:
-            result = run_scenario(sc, parameters=p, duration=duration, progress=True)
-        except exits.Interrupted as exc:
-            if exc.result is not None:
-                _write_run(out.path, exc.result)
-                exc.folder = out.abandon(exc.message, _run_summary(exc.result, p, sc, provenance))
-            raise
-        _write_run(out.path, result)
-        summary = _run_summary(result, p, sc, provenance)
-        if result.failure is not None:
-            folder = out.abandon(result.failure, summary)
-            raise exits.RunFailed(result.failure, folder)
+        result, summary = run_into(out, sc, p, duration)
         replaced = out.commit(summary)
     print(f"  completed; {result.simulated_time:.1f} s simulated in {result.wall_time:.1f} s wall")
     if replaced:
         print(f"  replaced the previous results in {target}")
     print(f"  files: {target / 'timeseries.csv'}, {target / 'network_log.csv'}, {target / 'summary.json'}")
     return result
+
+
+def run_into(out, sc, p, duration=None, extra_summary=None):
+    """Run ``sc`` into the open :class:`study.outputs.AtomicOutputs` ``out`` and return ``(result, summary)``.
+
+    Writes the time series and network log into ``out.path``. Ctrl-C (:class:`study.exits.Interrupted`)
+    and a failed run (:class:`study.exits.RunFailed`) leave what was computed in a partial folder marked
+    incomplete; ``extra_summary(result)`` adds keys to the summary of a run that returned.
+    """
+    from study.outputs import provenance
+    try:
+        result = run_scenario(sc, parameters=p, duration=duration, progress=True)
+    except exits.Interrupted as exc:
+        if exc.result is not None:
+            _write_run(out.path, exc.result)
+            exc.folder = out.abandon(exc.message, _run_summary(exc.result, p, sc, provenance))
+        raise
+    _write_run(out.path, result)
+    summary = _run_summary(result, p, sc, provenance)
+    if extra_summary is not None:
+        summary.update(extra_summary(result))
+    if result.failure is not None:
+        raise exits.RunFailed(result.failure, out.abandon(result.failure, summary))
+    return result, summary
 
 
 def _write_run(folder: Path, result: RunResult) -> None:

@@ -33,3 +33,15 @@ def _close_figures():
     yield
     import matplotlib.pyplot as plt
     plt.close("all")
+
+
+@pytest.fixture()
+def reports_dir(tmp_path, monkeypatch):
+    """Point every output folder of study.paths at a temporary reports folder (a ``pathlib.Path``)."""
+    from study import paths
+    root = tmp_path / "reports"
+    root.mkdir()
+    for name, sub in (("REPORTS_DIR", ""), ("PAPER_DIR", "paper"), ("FIGURES_DIR", "figures"),
+                      ("RUNS_DIR", "runs"), ("REPRODUCE_DIR", "reproduce"), ("BENCH_DIR", "bench")):
+        monkeypatch.setattr(paths, name, root / sub if sub else root)
+    return root

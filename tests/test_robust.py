@@ -27,17 +27,6 @@ from study.scenario import MAX_DURATION_S, ScenarioError, load_scenario
 
 # --------------------------------------------------------------------------- fixtures and helpers
 @pytest.fixture()
-def reports_dir(tmp_path, monkeypatch) -> Path:
-    """Point every output folder of study.paths at a temporary reports folder."""
-    root = tmp_path / "reports"
-    root.mkdir()
-    for name, sub in (("REPORTS_DIR", ""), ("PAPER_DIR", "paper"), ("FIGURES_DIR", "figures"),
-                      ("RUNS_DIR", "runs"), ("REPRODUCE_DIR", "reproduce"), ("BENCH_DIR", "bench")):
-        monkeypatch.setattr(paths, name, root / sub if sub else root)
-    return root
-
-
-@pytest.fixture()
 def folder(tmp_path) -> Path:
     """A private copy of the shipped parameter tables."""
     dst = tmp_path / "params"

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from study import cli, exits, paths, runner
+from study import cli, exits, runner
 from study.paths import PROJ_ROOT
 
 pytestmark = pytest.mark.slow
@@ -31,16 +31,6 @@ def plant(folder: Path) -> dict:
     (folder / "timeseries.csv").write_text("t,x\n0,1\n")
     (folder / "summary.json").write_text('{"completed": true}\n')
     return snapshot(folder)
-
-
-@pytest.fixture()
-def reports_dir(tmp_path, monkeypatch) -> Path:
-    root = tmp_path / "reports"
-    root.mkdir()
-    for name, sub in (("REPORTS_DIR", ""), ("PAPER_DIR", "paper"), ("FIGURES_DIR", "figures"),
-                      ("RUNS_DIR", "runs"), ("REPRODUCE_DIR", "reproduce"), ("BENCH_DIR", "bench")):
-        monkeypatch.setattr(paths, name, root / sub if sub else root)
-    return root
 
 
 def test_diverged_run_exits_1_with_time_and_cause_and_keeps_previous_results(reports_dir, capsys, monkeypatch):
