@@ -41,7 +41,7 @@ from mbs_models.trim import VehicleTrim, trim_vehicle
 from mbs_models.rotations import rot_x, rot_y, rot_z, rotation_to_rpy, rpy_to_rotation  # noqa: F401 (re-exported)
 from mbs_models.hydro_coefficients import (HydroCoefficients, box_coefficients, cylinder_coefficients,
                                           frame_coefficients, frame_inertia)
-from mbs_models.hydrodynamics import HydroLoads
+from mbs_models.hydrodynamics import HydroLoads, euler_parameters_to_rotation
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
@@ -192,18 +192,7 @@ class Model:
         L = self._violation_layout()
         n = L["n"]
         q = (L["qref"] + np.asarray(self.mbs.systemData.GetODE2Coordinates()))[L["ltg"]]      # (1+n+7n, 7)
-        ep = q[:, 3:7]
-        e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
-        R = np.empty((ep.shape[0], 3, 3))
-        R[:, 0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
-        R[:, 0, 1] = 2 * (e1 * e2 - e0 * e3)
-        R[:, 0, 2] = 2 * (e1 * e3 + e0 * e2)
-        R[:, 1, 0] = 2 * (e1 * e2 + e0 * e3)
-        R[:, 1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
-        R[:, 1, 2] = 2 * (e2 * e3 - e0 * e1)
-        R[:, 2, 0] = 2 * (e1 * e3 - e0 * e2)
-        R[:, 2, 1] = 2 * (e2 * e3 + e0 * e1)
-        R[:, 2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
+        R = euler_parameters_to_rotation(q[:, 3:7])
         p = q[:, :3]
         R_obj, p_obj = R[0], p[0]
         R_v, p_v = R[1:1 + n], p[1:1 + n] - np.einsum("nij,nj->ni", R[1:1 + n], L["cog"])
