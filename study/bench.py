@@ -12,8 +12,8 @@ same step over the same simulated time. The wall time of the full run is split i
 * ``solver``: inside ``exudyn.SolveDynamic`` but outside the Python pre-step function;
 * ``fluid``: the fluid-load update (:meth:`mbs_models.hydrodynamics.HydroLoads.update`);
 * ``agents``: reading the true state and the control step (sensors, estimation, potentials,
-  controllers, network: :meth:`study.world.World.read_truth` and ``control_step``);
-* ``recording``: building and storing one time-series row (``study.runner._row``, ``Recorder.append``);
+  controllers, network: :meth:`study.world.world.World.read_truth` and ``control_step``);
+* ``recording``: building and storing one time-series row (``study.world.runner._row``, ``Recorder.append``);
 * ``other``: the rest (thruster lag ``World.advance_thrusters``, listed apart in ``detail``, the
   runner's hook, health checks, the final data frame).
 
@@ -101,7 +101,9 @@ class SplitTimer:
     def __enter__(self):
         from mbs_models import system
         from mbs_models.hydrodynamics import HydroLoads
-        from study import recorder, runner, world
+        from study.world import recorder
+        from study.world import runner
+        from study.world import world
         self._wrap(exu, "SolveDynamic", "solve")
         self._wrap(system.Model, "_prestep", "prestep")
         self._wrap(HydroLoads, "update", "fluid")
@@ -135,9 +137,9 @@ class SplitTimer:
 
 
 def scenario_run(parameters, duration: float, n_vehicles: int = 4, scenario="paper", timer=None) -> dict:
-    """One run of ``scenario`` (name or :class:`study.scenario.Scenario`); wall time excludes
+    """One run of ``scenario`` (name or :class:`study.world.scenario.Scenario`); wall time excludes
     building the world (as the runner measures it). A failed run raises :class:`study.exits.RunFailed`."""
-    from study.runner import run_scenario
+    from study.world.runner import run_scenario
     if timer is not None:
         timer.reset()
     res = run_scenario(scenario, parameters=parameters, n_vehicles=n_vehicles, duration=duration)
@@ -175,9 +177,9 @@ def run_core(duration: float, p, scenario=None) -> dict:
 def run_scenario_bench(duration: float, p, scaling_duration: float, scenario=None) -> dict:
     """The full-scenario benchmark, ``reports/bench/scenario.json``.
 
-    ``scenario``: a :class:`study.scenario.Scenario` or a name (default the paper's).
+    ``scenario``: a :class:`study.world.scenario.Scenario` or a name (default the paper's).
     """
-    from study.scenario import load_scenario
+    from study.world.scenario import load_scenario
     sc = load_scenario(scenario or "paper") if scenario is None or isinstance(scenario, str) else scenario
     scenario = sc.name
     with SplitTimer() as timer:
@@ -228,7 +230,7 @@ def run(duration: float = 60.0, folder="params", parameters=None, scenario=None,
     """Run the benchmarks; returns ``{'core': ..., 'scenario': ...}``.
 
     ``parameters`` (already loaded) takes precedence over ``folder``. ``scenario`` (a
-    :class:`study.scenario.Scenario`, default the paper's) is the one the full-scenario benchmark
+    :class:`study.world.scenario.Scenario`, default the paper's) is the one the full-scenario benchmark
     runs; the core benchmark only records it.
     """
     p = load_parameters(folder) if parameters is None else parameters

@@ -36,7 +36,7 @@ from study.exits import EXIT_CODES_HELP
 
 # --------------------------------------------------------------------------- common options
 def _duration(text: str) -> float:
-    from study.scenario import MAX_DURATION_S
+    from study.world.scenario import MAX_DURATION_S
     try:
         value = float(text)
     except ValueError:
@@ -63,8 +63,8 @@ def add_scenario_option(parser: argparse.ArgumentParser, default: str | None, wh
 
 
 def add_duration_option(parser: argparse.ArgumentParser, default: float | None = None, what: str = "") -> None:
-    """``--duration SECONDS``, validated: finite, > 0 and <= :data:`study.scenario.MAX_DURATION_S`."""
-    from study.scenario import MAX_DURATION_S
+    """``--duration SECONDS``, validated: finite, > 0 and <= :data:`study.world.scenario.MAX_DURATION_S`."""
+    from study.world.scenario import MAX_DURATION_S
     parser.add_argument("--duration", metavar="SECONDS", type=_duration, default=default,
                         help=(what or "simulated time instead of the scenario's; results then go to a folder "
                               "named NAME-<d>s, never over the full run's")
@@ -87,7 +87,7 @@ def params_folder(args) -> Path | None:
 def load_common(args):
     """(parameters, scenario or None) from ``--params`` and ``--scenario``, both validated."""
     from study.parameters import load_parameters
-    from study.scenario import load_scenario
+    from study.world.scenario import load_scenario
     folder = params_folder(args)
     p = load_parameters() if folder is None else load_parameters(folder)
     name = getattr(args, "scenario", None)
@@ -118,7 +118,7 @@ def print_derived(p) -> None:
     from mbs_models.system import fidelity_summary
     for line in fidelity_summary(p):
         print("  " + line)
-    from study.network import channel_summary
+    from study.world.channel import channel_summary
     for line in channel_summary(p):
         print(line)
 
@@ -135,7 +135,7 @@ def _cmd_params(args) -> int:
 
 
 def _cmd_scenarios(args) -> int:
-    from study.scenario import ScenarioError, available_scenarios, load_scenario
+    from study.world.scenario import ScenarioError, available_scenarios, load_scenario
     names = available_scenarios()
     width = max((len(n) for n in names), default=0)
     bad = 0
@@ -159,14 +159,14 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from study import runner
+    from study.world import runner
     p, sc = load_common(args)
     runner.run_and_write(sc, duration=args.duration, parameters=p)
     return exits.EXIT_OK
 
 
 def _cmd_stepcheck(args) -> int:
-    from study import stepcheck
+    from study.analysis import stepcheck
     p, sc = load_common(args)
     summary = stepcheck.run(sc, step=args.step, duration=args.duration, parameters=p)
     return exits.EXIT_OK if summary["passed"] else exits.EXIT_FAILED
@@ -183,7 +183,7 @@ def _step(text: str) -> float:
 
 
 def _cmd_reproduce(args) -> int:
-    from study import reproduce
+    from study.analysis import reproduce
     p, sc = load_common(args)
     reproduce.reproduce(sc, figures=not args.no_figures, animation=not args.no_figures,
                         duration=args.duration, parameters=p)
@@ -191,7 +191,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from study import report
+    from study.analysis import report
     try:
         report.build(args.output)
     except report.ReportInputError as exc:          # missing stored results: bad input, nothing written

@@ -6,10 +6,10 @@ import pytest
 import exudyn as exu
 
 from mbs_models.system import Model
-from study.agent import VehicleAgent
-from study.network import AcousticNetwork
-from study.scenario import load_scenario
-from study.world import World
+from study.vehicle.agent import VehicleAgent
+from study.world.channel import AcousticNetwork
+from study.world.scenario import load_scenario
+from study.world.world import World
 
 
 def _reachable(root, limit=20000):

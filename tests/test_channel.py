@@ -11,10 +11,10 @@ import dataclasses
 import numpy as np
 import pytest
 
-from study.network import SURFACE
-from study.potentials import f_swarm, force_along
-from study.scenario import load_scenario
-from study.world import World
+from study.parameters.network import SURFACE
+from study.vehicle.potentials import f_swarm, force_along
+from study.world.scenario import load_scenario
+from study.world.world import World
 
 pytestmark = pytest.mark.slow
 

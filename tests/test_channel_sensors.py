@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 from study.parameters import rpy_to_matrix
-from study.estimation import ObstacleTracker
-from study.network import AcousticNetwork
-from study.sensors import (Clock, Imu, MahonyFilter, ScanningSonar, calibration_estimate,
-                           compensate_magnetometer)
+from study.vehicle.estimation import ObstacleTracker
+from study.world.channel import AcousticNetwork
+from study.world.sensors import Clock, Imu, ScanningSonar, calibration_estimate
+from study.vehicle.attitude import MahonyFilter, compensate_magnetometer
 
 DT = 0.1
 

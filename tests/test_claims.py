@@ -1,11 +1,11 @@
-"""The claims module (study.claims): rows, comparisons and claims that cannot be evaluated."""
+"""The claims module (study.analysis.claims): rows, comparisons and claims that cannot be evaluated."""
 from __future__ import annotations
 
 import copy
 
 import pytest
 
-from study import claims
+from study.analysis import claims
 
 
 def _metrics(R):

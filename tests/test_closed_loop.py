@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from study.runner import run_scenario
+from study.world.runner import run_scenario
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +57,7 @@ def test_estimation_errors_bounded_with_noise(hold_run):
 
 
 def test_diverging_run_stops_with_time_and_cause_and_keeps_partial_results(params, monkeypatch):
-    import study.runner as runner
+    import study.world.runner as runner
     monkeypatch.setattr(runner, "MAX_SPEED", 1e-9)           # any motion now counts as divergence
     r = runner.run_scenario("hold", parameters=params, duration=5.0)
     assert r.failure is not None and "t = " in r.failure and "speed" in r.failure, f"failure message: {r.failure}"
@@ -70,7 +70,7 @@ def test_diverging_run_stops_with_time_and_cause_and_keeps_partial_results(param
 
 def test_ideal_estimation_mode_runs_on_true_distance_vectors(params):
     import dataclasses
-    from study.scenario import load_scenario
+    from study.world.scenario import load_scenario
     sc = dataclasses.replace(load_scenario("hold"), estimation="ideal")
     r = run_scenario(sc, parameters=params, duration=3.0)
     assert r.failure is None, r.failure

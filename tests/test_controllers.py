@@ -1,4 +1,4 @@
-"""Tests of the discrete controllers in ``study.controllers`` (paper sec. 3.2, Fig. 13-14, eq. 32-37)."""
+"""Tests of the discrete controllers in ``study.vehicle.controllers`` (paper sec. 3.2, Fig. 13-14, eq. 32-37)."""
 from __future__ import annotations
 
 import csv
@@ -17,18 +17,16 @@ from mbs_models.arm import (
     manipulability_gradient,
     pose_error,
 )
-from study.controllers import (
-    SCHEMA,
-    TABLE_FILE,
+from study.parameters.control import SCHEMA, TABLE_FILE, ControlParameters
+from study.vehicle.controllers import (
     PID,
     ArmController,
-    ControlParameters,
     ThrusterAllocator,
-    ThrusterDynamics,
     VehicleController,
     rotation_to_rpy,
     wrap_angle,
 )
+from study.world.thrusters import ThrusterDynamics
 from study.parameters import read_symbol_table, rpy_to_matrix
 from study.paths import PARAMS_DIR
 

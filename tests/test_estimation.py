@@ -7,8 +7,8 @@ import exudyn as exu
 
 from mbs_models import build_system
 from mbs_models.system import grasp_frames
-from study import estimation as est
-from study.sensors import Echosounder
+from study.vehicle import estimation as est
+from study.world.sensors import Echosounder
 
 OVT = exu.OutputVariableType
 

@@ -16,10 +16,10 @@ from matplotlib.collections import LineCollection
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
-from study import figures as F
-from study.potentials import PotentialGains, characteristic_curves
-from study.runner import columns
-from study.scenario import load_scenario
+from study.analysis import figures as F
+from study.vehicle.potentials import PotentialGains, characteristic_curves
+from study.world.runner import columns
+from study.world.scenario import load_scenario
 
 T_END = 60.0
 T_OBSTACLE = (20.0, 40.0)  # peaks of the synthetic obstacle forces on every vehicle
@@ -352,7 +352,7 @@ def test_animation_gif(df, sc, params, tmp_path):
 
 @pytest.mark.slow
 def test_figures_of_a_short_paper_run(params, tmp_path):
-    from study.runner import run_scenario
+    from study.world.runner import run_scenario
 
     run = run_scenario("paper", duration=20.0)
     assert run.failure is None

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from mbs_models.system import grasp_frames
-from study import tolerances as tol
-from study.runner import columns, run_scenario
+from study.analysis import tolerances as tol
+from study.world.runner import columns, run_scenario
 
 
 @pytest.mark.parametrize("n", [6, 8])

@@ -8,21 +8,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study.network import (
+from study.parameters.network import (
     KINDS,
     SCHEMA,
     SURFACE,
     TABLE_FILE,
-    AcousticNetwork,
-    Inbox,
-    Message,
     NetworkParameters,
-    Outbox,
-    Schedule,
-    check_slots,
     load_network_parameters,
-    lowest_bit_rate,
 )
+from study.world.channel import AcousticNetwork
+from study.vehicle.protocol import Inbox, Message, Outbox
+from study.parameters.schedule import Schedule, check_slots, lowest_bit_rate
 from study.parameters import ParameterError, read_symbol_table
 from study.paths import PARAMS_DIR
 

@@ -14,11 +14,16 @@ import numpy as np
 import pytest
 
 from mbs_models.rotations import rpy_to_rotation
-from study import metrics as metrics_mod
-from study.potentials import (ObjectEnvironmentInput, PotentialGains, box_sphere_clearance,
-                              object_environment_force, object_environment_from_vehicle)
-from study.runner import run_scenario
-from study.scenario import load_scenario
+from study.analysis import metrics as metrics_mod
+from study.vehicle.potentials import (
+    ObjectEnvironmentInput,
+    PotentialGains,
+    box_sphere_clearance,
+    object_environment_force,
+    object_environment_from_vehicle,
+)
+from study.world.runner import run_scenario
+from study.world.scenario import load_scenario
 
 
 def test_agent_input_is_the_world_geometry_seen_from_the_vehicle(params, rng):
@@ -44,7 +49,7 @@ def test_agent_input_is_the_world_geometry_seen_from_the_vehicle(params, rng):
 
 
 def test_scenario_key_is_validated(tmp_path):
-    from study.scenario import ScenarioError, scenario_path
+    from study.world.scenario import ScenarioError, scenario_path
     text = scenario_path("boulder").read_text().replace("object_environment = true", 'object_environment = "yes"')
     bad = tmp_path / "boulder.toml"
     bad.write_text(text)

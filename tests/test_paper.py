@@ -8,10 +8,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from study import claims
-from study import metrics as metrics_mod
-from study.runner import run_scenario
-from study.scenario import load_scenario
+from study.analysis import claims
+from study.analysis import metrics as metrics_mod
+from study.world.runner import run_scenario
+from study.world.scenario import load_scenario
 
 pytestmark = pytest.mark.slow
 
@@ -33,7 +33,7 @@ def value(m, key):
 
 
 def assert_claims(metrics, params, *groups):
-    """Assert the rows of the named claims of :data:`study.claims.CLAIMS` (the report typesets the same rows)."""
+    """Assert the rows of the named claims of :data:`study.analysis.claims.CLAIMS` (the report typesets the same rows)."""
     rows = [r for r in claims.evaluate(metrics, params) if r.group in groups]
     assert {r.group for r in rows} == set(groups), f"claims {groups} not all evaluated"
     for r in rows:
@@ -91,7 +91,7 @@ def test_avoidance_is_smooth(paper_metrics, params):
 def test_grasps_hold_and_estimation_errors_are_bounded(paper_metrics, params):
     # neighbour vectors from the object frame (eq. 16-18): heading error x distance; [channel] with the
     # magnetometer calibration residual the heading error is of the datasheet's 1 deg RMS (3 deg at most):
-    # about 0.09 m typical and 0.26 m at most over 5 m (thresholds in study.claims);
+    # about 0.09 m typical and 0.26 m at most over 5 m (thresholds in study.analysis.claims);
     # world position from relayed USBL fixes (eq. 19): GPS 5 cm + USBL + propagation, decimetres
     assert_claims(paper_metrics, params, "grasps_hold", "neighbour_estimation", "world_estimation")
 

@@ -1,4 +1,4 @@
-"""Tests of the potential-field layers in ``study.potentials`` (paper sec. 2.1, eq. 1-15)."""
+"""Tests of the potential-field layers in ``study.vehicle.potentials`` (paper sec. 2.1, eq. 1-15)."""
 from __future__ import annotations
 
 import dataclasses
@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from study.potentials import (
+from study.vehicle.potentials import (
     D_MIN,
     FIGURE_CURVES,
     ObjectEnvironmentInput,

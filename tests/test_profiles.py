@@ -1,4 +1,4 @@
-"""[channel] The low-rate network profile and its command (``python -m study.profiles``)."""
+"""[channel] The low-rate network profile and its command (``python -m study.analysis.profiles``)."""
 from __future__ import annotations
 
 import json
@@ -6,9 +6,9 @@ import json
 import pytest
 
 from study import exits
-from study.network import check_parameters
+from study.parameters.schedule import check_parameters
 from study.paths import PAPER_DIR, profile_dir
-from study.profiles import load_profile, main
+from study.analysis.profiles import load_profile, main
 
 
 def test_lowrate_profile_loads_and_its_schedule_fits(params):

@@ -1,4 +1,4 @@
-"""The PDF report (study.report): built from a small stored run in a temporary reports folder.
+"""The PDF report (study.analysis.report): built from a small stored run in a temporary reports folder.
 
 A session fixture runs the paper scenario for a few seconds (so that every metric, obstacle force and
 figure exists) and stores it in the layout of ``make reproduce``, beside a fake study folder written
@@ -14,8 +14,9 @@ import types
 import numpy as np
 import pytest
 
-from study import claims, paths
-from study import report as report_mod
+from study import paths
+from study.analysis import claims
+from study.analysis import report as report_mod
 
 RUN_SECONDS = 3.0
 PAGE_BOUNDS = (25, 90)
@@ -23,9 +24,9 @@ PAGE_BOUNDS = (25, 90)
 
 def write_paper_run(root, params, duration=RUN_SECONDS):
     """Run the paper scenario for ``duration`` s and store it as ``make reproduce`` does, under root/paper."""
-    from study import metrics as metrics_mod
-    from study.reproduce import provenance
-    from study.runner import run_scenario
+    from study.analysis import metrics as metrics_mod
+    from study.analysis.reproduce import provenance
+    from study.world.runner import run_scenario
     r = run_scenario("paper", parameters=params, duration=duration)
     assert r.failure is None, r.failure
     out = root / "paper"

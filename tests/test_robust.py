@@ -19,10 +19,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study import cli, exits, outputs, paths, runner
+from study import cli, exits, outputs, paths
+from study.world import runner
 from study.parameters import ParameterError, load_parameters
 from study.paths import PARAMS_DIR, PROJ_ROOT, SCENARIOS_DIR
-from study.scenario import MAX_DURATION_S, ScenarioError, load_scenario
+from study.world.scenario import MAX_DURATION_S, ScenarioError, load_scenario
 
 
 # --------------------------------------------------------------------------- fixtures and helpers

@@ -15,7 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from study import cli, exits, runner
+from study import cli, exits
+from study.world import runner
 from study.paths import PROJ_ROOT
 
 pytestmark = pytest.mark.slow

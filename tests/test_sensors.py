@@ -1,4 +1,4 @@
-"""Tests of the sensor measurement models in ``study.sensors`` (paper sec. 3.3, eq. 38-45).
+"""Tests of the sensor measurement models in ``study.world.sensors`` (paper sec. 3.3, eq. 38-45).
 
 Statistical checks use many seeded samples and a tolerance of 5 standard deviations
 of the estimator: a sample mean of N draws of std s is accepted within
@@ -15,28 +15,25 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-import study.sensors as sensors
+import study.parameters.sensors as sensor_table
+import study.vehicle.attitude as attitude
+import study.world.sensors as sensors
 from study import ParameterError
 from study.parameters import read_symbol_table, rpy_to_matrix
 from study.paths import PARAMS_DIR
-from study.sensors import (
-    SCHEMA,
-    TABLE_FILE,
+from study.parameters.sensors import SCHEMA, TABLE_FILE, SensorParameters
+from study.world.sensors import (
     Echosounder,
     Gps,
     Imu,
     JointEncoders,
-    MahonyFilter,
     ModemRanging,
     PressureSensor,
-    SensorParameters,
     Usbl,
-    compensate_magnetometer,
-    matrix_to_quat,
     matrix_to_rpy,
     per_sample_sigma,
-    quat_to_matrix,
 )
+from study.vehicle.attitude import MahonyFilter, compensate_magnetometer, matrix_to_quat, quat_to_matrix
 
 N_SAMPLES = 20000
 DT = 0.1  # control period of the paper (sec. 2.2), s
@@ -138,7 +135,7 @@ def test_loader_names_file_and_row(tmp_path):
 
 def test_noiseless_zeroes_every_disturbance(sp):
     q = sp.noiseless()
-    for name in sensors._NOISE_SYMBOLS:
+    for name in sensor_table._NOISE_SYMBOLS:
         assert getattr(q, name) == 0.0, name
     np.testing.assert_array_equal(q.W, np.eye(3))
     np.testing.assert_array_equal(q.H_N, sp.H_N)
@@ -591,8 +588,8 @@ def test_noiseless_yields_exact_truth(sp, env):
 # documentation: every public callable documents its parameters (numpydoc)
 # ----------------------------------------------------------------------------
 def _public_callables():
-    for name in sensors.__all__:
-        obj = getattr(sensors, name)
+    for module, name in [(m, n) for m in (sensors, attitude) for n in m.__all__]:
+        obj = getattr(module, name)
         if inspect.isclass(obj):
             yield name, obj.__init__ if "__init__" in vars(obj) else None, obj.__doc__
             for meth_name, meth in vars(obj).items():

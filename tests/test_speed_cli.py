@@ -12,10 +12,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from study import cli, exits, paths, stepcheck
-from study import tolerances as tol
+from study import cli, exits, paths
+from study.analysis import stepcheck
+from study.analysis import tolerances as tol
 from study.parameters import load_parameters
-from study.scenario import ScenarioError, load_scenario
+from study.world.scenario import ScenarioError, load_scenario
 
 
 @pytest.fixture()
@@ -62,10 +63,10 @@ def test_max_position_difference_covers_the_object_and_every_vehicle():
 
 
 def test_every_metric_has_an_agreement_tolerance():
-    """A metric of study.metrics.compute without one would make every step check fail, whatever the step."""
+    """A metric of study.analysis.metrics.compute without one would make every step check fail, whatever the step."""
     import re
-    import study.metrics
-    names = set(re.findall(r'm\["([a-z0-9_]+)"\] = ', Path(study.metrics.__file__).read_text(encoding="utf-8")))
+    import study.analysis.metrics
+    names = set(re.findall(r'm\["([a-z0-9_]+)"\] = ', Path(study.analysis.metrics.__file__).read_text(encoding="utf-8")))
     assert len(names) > 15, f"found only {sorted(names)} in study/metrics.py: pattern out of date"
     missing = sorted(n for n in names if n not in tol.METRIC_AGREEMENT and n not in tol.FLAG_METRICS)
     assert not missing, f"metrics without an agreement tolerance in study/tolerances.py: {missing}"
@@ -164,7 +165,7 @@ def test_failed_check_writes_its_summary_and_exits_1(monkeypatch, capsys, report
 
 def test_fewer_vehicles_than_the_usbl_vehicle_is_bad_input_before_anything_builds(params):
     from study.parameters import load_parameters
-    from study.runner import run_scenario
+    from study.world.runner import run_scenario
     p = load_parameters(params.folder, overrides={("network.csv", "usbl_vehicle"): 3})
     with pytest.raises(exits.InputError, match=r"network\.csv: usbl_vehicle = 3, but scenario 'paper' .* has 2 "
                                                r"vehicle\(s\): expected usbl_vehicle <= 2"):

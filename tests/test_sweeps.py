@@ -189,7 +189,7 @@ def test_overrides_go_through_the_table_validation():
         load_parameters("params", {("table1_vehicle_vehicle.csv", "Q"): 6.0})
     sc = load_scenario("paper", {"trajectory.speed": 0.2, "seed": 7})
     assert sc.trajectory.speed == 0.2 and sc.seed == 7 and sc.path.name == "paper.toml"
-    from study.scenario import ScenarioError
+    from study.world.scenario import ScenarioError
     with pytest.raises(ScenarioError, match="speed"):
         load_scenario("paper", {"trajectory.speed": -1.0})
 
@@ -211,12 +211,12 @@ def test_smoke_local_pool_and_dask_cluster_give_identical_results(studies_dir, m
     assert np.array_equal(a[metrics].to_numpy(), b[metrics].to_numpy()), "local pool and Dask results differ"
     assert a[metrics].notna().all().all(), "every smoke metric must be finite"
     # the analysis rebuilds from the stored results alone: simulating is made impossible
-    import study.runner
+    import study.world.runner
     import study.sweeps.cases
 
     def no_sim(*args, **kwargs):
         raise AssertionError("the analysis must not simulate")
-    monkeypatch.setattr(study.runner, "run_scenario", no_sim)
+    monkeypatch.setattr(study.world.runner, "run_scenario", no_sim)
     monkeypatch.setattr(study.sweeps.cases, "run_case", no_sim)
     res = analyze("smoke")
     assert (studies_dir.parent / "dask" / "smoke" / "analysis" / "findings.md").is_file()

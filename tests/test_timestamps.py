@@ -9,7 +9,7 @@ import numpy as np
 import exudyn as exu
 
 from mbs_models.system import build_single_body
-from study.runner import control_instant
+from study.world.runner import control_instant
 
 
 def test_free_fall_sampled_at_the_control_rate_matches_the_analytic_trajectory(params):

@@ -77,7 +77,7 @@ def _base_table_value(file: str, symbol: str, folder=None) -> float:
 
 
 def _base_scenario_value(scenario: str, key: str):
-    from study.scenario import scenario_path
+    from study.world.scenario import scenario_path
     doc = tomllib.loads(scenario_path(scenario).read_text())
     node = doc
     for part in key.split("."):
@@ -119,7 +119,7 @@ def base_digests(spec: StudySpec) -> dict:
     if spec.function:
         return {"function": spec.function}
     from study.parameters import load_parameters
-    from study.scenario import scenario_path
+    from study.world.scenario import scenario_path
     return {"parameters_sha256": load_parameters().digest(),
             "scenario_sha256": _file_digest(scenario_path(spec.scenario))}
 
@@ -151,7 +151,7 @@ def cases(spec: StudySpec, pts) -> list[dict]:
 def check_spec(spec: StudySpec) -> None:
     """Every target exists and every corner value passes the input validation (raises StudyError)."""
     from study.parameters import ParameterError
-    from study.scenario import ScenarioError
+    from study.world.scenario import ScenarioError
     from study.sweeps.overrides import table_files
     file = spec.path
     if spec.function:
@@ -164,7 +164,7 @@ def check_spec(spec: StudySpec) -> None:
                     raise StudyError(f"{file}: 'factors[{i}].target' {t!r}: a function study takes 'arg:NAME' "
                                      f"with NAME one of {list(sig)}")
         return
-    from study.scenario import available_scenarios, scenario_path
+    from study.world.scenario import available_scenarios, scenario_path
     if not scenario_path(spec.scenario).is_file():
         raise StudyError(f"{file}: 'scenario' {spec.scenario!r} is not a scenario; available: {available_scenarios()}")
     tables = table_files()
@@ -239,8 +239,8 @@ def run_case(case: dict) -> dict:
             rec["metrics"] = {m: scalar({k: v for k, v in full.items()}, m) for m in case["metrics"]}
             rec["status"] = "done"
         else:
-            from study import metrics as metrics_mod
-            from study.runner import run_scenario
+            from study.analysis import metrics as metrics_mod
+            from study.world.runner import run_scenario
             from study.sweeps.overrides import load_parameters, load_scenario
             pov = {(f, s): v for f, s, v in inp["parameter_overrides"]}
             sov = dict((k, v) for k, v in inp["scenario_overrides"])

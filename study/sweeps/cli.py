@@ -10,7 +10,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 def main(args, argv=None) -> int:
     from study.parameters import ParameterError
-    from study.scenario import ScenarioError
+    from study.world.scenario import ScenarioError
     from study.sweeps.spec import StudyError, load_study
     for opt in ("workers", "dask"):
         v = getattr(args, opt, None)

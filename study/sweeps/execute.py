@@ -164,7 +164,7 @@ def mode_text(runner) -> str:
 
 
 def provenance(spec: StudySpec, digests: dict) -> dict:
-    from study.reproduce import git_commit
+    from study.analysis.reproduce import git_commit
     try:
         version = metadata.version("iauv-coop")
     except metadata.PackageNotFoundError:
@@ -322,7 +322,7 @@ def sweep(spec: StudySpec, workers=None, dask=None, scheduler=None, retry_failed
         from study.sweeps.tuning import tune
         return tune(spec, workers=workers, dask=dask, scheduler=scheduler, progress=progress,
                     command=command, max_cases=max_cases, folder=folder)
-    from study.reproduce import git_commit
+    from study.analysis.reproduce import git_commit
     command = command or f"python -m study sweep {spec.name}"
     store = Store(spec.name, folder)
     digests = cases_mod.base_digests(spec)

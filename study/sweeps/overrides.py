@@ -23,8 +23,8 @@ import tomllib
 from dataclasses import replace
 from pathlib import Path
 
-from study import parameters as _pm
-from study import scenario as _sc
+from study.parameters import tables as _pm
+from study.world import scenario as _sc
 
 
 def _native(fn) -> bool:

@@ -60,7 +60,7 @@ def _distributions(spec):
 
 def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=None, max_cases=None, folder=None):
     import optuna
-    from study.reproduce import git_commit
+    from study.analysis.reproduce import git_commit
     from study.sweeps.execute import Interrupted, _SigTerm, build_summary, make_runner, mode_text
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     command = command or f"python -m study sweep {spec.name}"

@@ -981,15 +981,15 @@ class Parameters:
     joint_servo : JointServo
     initial : InitialConfiguration
     simulation : SimulationSettings
-    sensors : study.sensors.SensorParameters
+    sensors : study.parameters.sensors.SensorParameters
         ``sensors.csv`` (sec. 3.3 devices).
-    network : study.network.NetworkParameters
+    network : study.parameters.network.NetworkParameters
         ``network.csv`` (sec. 2.2 message schedule, acoustic modem).
-    control : study.controllers.ControlParameters
+    control : study.parameters.control.ControlParameters
         ``control.csv`` (sec. 3.2 controllers, Delta t).
     trim : mbs_models.trim.TrimParameters
         ``trim.csv`` (where the working-pose trim foam and lead sit).
-    object_environment : study.potentials.ObjectEnvironmentParameters
+    object_environment : study.vehicle.potentials.ObjectEnvironmentParameters
         ``object_environment.csv`` (gains of the optional sec. 2.1.4 layer).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
@@ -1520,11 +1520,11 @@ def rule_holds(rule: str, value: float) -> bool:
 #: Tables whose schema and typed object live with the module that uses them:
 #: (Parameters field, module, class with ``from_values``); the module holds TABLE_FILE and SCHEMA.
 _EXTRA_TABLES = (
-    ("sensors", "study.sensors", "SensorParameters"),
-    ("network", "study.network", "NetworkParameters"),
-    ("control", "study.controllers", "ControlParameters"),
+    ("sensors", "study.parameters.sensors", "SensorParameters"),
+    ("network", "study.parameters.network", "NetworkParameters"),
+    ("control", "study.parameters.control", "ControlParameters"),
     ("trim", "mbs_models.trim", "TrimParameters"),
-    ("object_environment", "study.potentials", "ObjectEnvironmentParameters"),
+    ("object_environment", "study.vehicle.potentials", "ObjectEnvironmentParameters"),
 )
 
 
@@ -1697,11 +1697,11 @@ def load_parameters(folder: str | os.PathLike = "params",
 def _check_schedule(p: Parameters, paths, extra_rows) -> None:
     """[channel] The acoustic TDMA schedule for the model's vehicles (one per grasp) fits the bit rate.
 
-    :func:`study.network.check_parameters` raises a ``ScheduleError`` naming the symbol; here it
+    :func:`study.parameters.schedule.check_parameters` raises a ``ScheduleError`` naming the symbol; here it
     is raised again (still a ``ScheduleError``, a :class:`ParameterError`) naming the file's path and
     the symbol's data row, like every other load-time problem (exit status 2 on the command line).
     """
-    from study.network import ScheduleError, check_parameters
+    from study.parameters.schedule import ScheduleError, check_parameters
     path = paths["network"]
     net_rows = extra_rows.get("network", {})
     try:

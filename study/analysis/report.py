@@ -9,7 +9,7 @@ The report is built only from what is stored:
 * the step-size evidence, ``reports/stepcheck/summary.json``, and benchmarks, ``reports/bench/*.json``;
 * the parameter tables, ``params/*.csv``, and the scenario file named in the run's provenance.
 
-It never simulates. The figures of the paper are re-drawn by :mod:`study.figures` from the stored
+It never simulates. The figures of the paper are re-drawn by :mod:`study.analysis.figures` from the stored
 time series into SVG in a temporary folder and embedded as vectors; the study figures are embedded as
 stored (SVG when present, else PNG).
 
@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from study import claims as claims_mod
+from study.analysis import claims as claims_mod
 from study import paths
 
 __all__ = ["ReportInputError", "build", "gather", "PAPER_TABLES", "FIGURE_SENTENCES", "NOT_MODELLED",
@@ -233,7 +233,7 @@ def gather() -> ReportData:
     """Read every stored input; raise :class:`ReportInputError` listing all that are missing."""
     import pandas as pd
     from study.parameters import ParameterError, load_parameters
-    from study.scenario import ScenarioError, load_scenario
+    from study.world.scenario import ScenarioError, load_scenario
 
     missing: list[tuple[str, str]] = []
     paper = paths.PAPER_DIR
@@ -357,7 +357,7 @@ def _rate_text(refs: str, parameters) -> str:
 
 
 def _resolve_dotted(name: str):
-    """Import ``study.estimation.PositionPropagator`` and the like; raise if it does not exist."""
+    """Import ``study.vehicle.estimation.PositionPropagator`` and the like; raise if it does not exist."""
     import importlib
     parts = name.split(".")
     for k in range(len(parts), 0, -1):
@@ -392,7 +392,7 @@ def schematic_figure(df, sc, p):
     from matplotlib.figure import Figure
     from matplotlib.patches import Circle, Polygon
     from mbs_models.rotations import rpy_to_rotation
-    from study.metrics import n_vehicles
+    from study.analysis.metrics import n_vehicles
 
     fig = Figure(figsize=(6.6, 4.6), layout="constrained")
     ax = fig.add_subplot()
@@ -460,7 +460,7 @@ def _figure_sentence(number: int, metrics: dict) -> str:
 
 def draw_paper_figures(data: ReportData, folder: Path) -> list[dict]:
     """Re-draw the paper's figures from the stored time series into SVG files in ``folder``."""
-    from study import figures as fig_mod
+    from study.analysis import figures as fig_mod
     df, sc, p = data.timeseries, data.scenario, data.parameters
     makers = [lambda: fig_mod.fig05_vehicle_vehicle(p), lambda: fig_mod.fig06_vehicle_object(p),
               lambda: fig_mod.fig07_vehicle_environment(p), lambda: fig_mod.fig15_initial_conditions(df, sc, p),
@@ -590,7 +590,7 @@ class _Doc:
         pdf.set_auto_page_break(True, margin=16)
         pdf.set_title(title)
         pdf.set_author("iauv-coop")
-        pdf.set_creator("iauv-coop study.report (fpdf2)")
+        pdf.set_creator("iauv-coop study.analysis.report (fpdf2)")
         if date is not None:
             pdf.set_creation_date(date)
         pdf.set_font("dejavu", "", 9.5)
@@ -778,7 +778,7 @@ def _title_page(doc: _Doc, data: ReportData, date: str, current_digest: str):
 
 
 def _model_section(doc: _Doc, data: ReportData, figdir: Path):
-    from study.metrics import n_vehicles
+    from study.analysis.metrics import n_vehicles
     p = data.parameters
     n = n_vehicles(data.timeseries)
     c = model_counts(p, n)

@@ -8,7 +8,7 @@ Outputs for scenario NAME (``paper`` by default), see :func:`study.paths.reprodu
   ``reports/reproduce/NAME/`` or ``reports/reproduce/NAME-<d>s/`` with the figures in ``figures/``
   inside it. A short check can therefore never replace or pass for the paper's results.
 
-``metrics.json`` holds every metric of :mod:`study.metrics` with its unit, plus provenance (package
+``metrics.json`` holds every metric of :mod:`study.analysis.metrics` with its unit, plus provenance (package
 version, git commit, Exudyn version, parameter hash, seed, simulated and wall time); ``summary.json``
 (CONTRACTS.md) says whether the job completed, its failure, the exact command and the provenance.
 Everything, figures included, is written into temporary folders and renamed into place only when
@@ -22,12 +22,12 @@ import sys
 import time
 
 from study import exits
-from study import metrics as metrics_mod
+from study.analysis import metrics as metrics_mod
 from study.outputs import AtomicOutputs, git_commit, provenance as _provenance  # noqa: F401 (git_commit kept public)
 from study.parameters import load_parameters
 from study.paths import reproduce_dirs
-from study.runner import run_scenario
-from study.scenario import load_scenario
+from study.world.runner import run_scenario
+from study.world.scenario import load_scenario
 
 
 def provenance(parameters, scenario, result) -> dict:
@@ -47,7 +47,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
     Raises :class:`study.exits.RunFailed` if the run diverged (its time series and network log are
     kept in the partial folder) and :class:`study.exits.Interrupted` on Ctrl-C.
     """
-    from study.scenario import Scenario
+    from study.world.scenario import Scenario
     sc = name if isinstance(name, Scenario) else load_scenario(name)
     p = load_parameters() if parameters is None else parameters
     if duration is not None and abs(float(duration) - sc.duration) < 1e-9:
@@ -79,7 +79,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
         files = ["timeseries.csv", "network_log.csv", "metrics.json", "summary.json"]
         n_fig = 0
         if figures:
-            from study import figures as fig_mod
+            from study.analysis import figures as fig_mod
             out.stage = "drawing the figures"
             t0 = time.perf_counter()
             tmp_fig.mkdir(parents=True, exist_ok=True)

@@ -1,8 +1,8 @@
 """One I-AUV as a decentralized agent (paper sec. 2, 3.2, 3.3).
 
 An agent is built from :class:`AgentKnowledge` (what the vehicle knows a priori: its own grasp
-point, the arm, the message protocol, its gains), its own :class:`study.network.Inbox` and
-:class:`study.network.Outbox`. Each control period it receives one :class:`SensorReadings`
+point, the arm, the message protocol, its gains), its own :class:`study.vehicle.protocol.Inbox` and
+:class:`study.vehicle.protocol.Outbox`. Each control period it receives one :class:`SensorReadings`
 (its own sensors only) and returns an :class:`AgentOutput` (thruster commands and joint
 references). It holds no reference to the multibody model, the network or any other vehicle:
 the only ways in are the readings and the inbox, the only way out is the outbox and the output.
@@ -21,11 +21,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mbs_models import arm as arm_kin
-from study import estimation as est
-from study.controllers import ArmController, ThrusterAllocator, VehicleController
-from study.network import Inbox, Outbox, Schedule
-from study.potentials import PotentialForces, PotentialGains, object_environment_from_vehicle, vehicle_forces
-from study.sensors import MahonyFilter, compensate_magnetometer
+from study.vehicle import estimation as est
+from study.vehicle.controllers import ArmController, ThrusterAllocator, VehicleController
+from study.vehicle.protocol import Inbox, Outbox
+from study.parameters.schedule import Schedule
+from study.vehicle.potentials import (
+    PotentialForces,
+    PotentialGains,
+    object_environment_from_vehicle,
+    vehicle_forces,
+)
+from study.vehicle.attitude import MahonyFilter, compensate_magnetometer
 
 #: Stand-in distance vector for an obstacle the echosounder does not see: beyond any influence.
 _FAR = np.array([1e9, 0.0, 0.0])
@@ -42,10 +48,10 @@ class AgentKnowledge:
     T_vehicle_base : (4,4) arm base in the vehicle frame (d_V^V of eq. 16).
     T_object_grasp : (4,4) own grasp frame in the object frame (d_cp^obj of eq. 16).
     rpy_setpoint : (3,) attitude set-point [rad], consistent with the rigid grasp.
-    gains : study.potentials.PotentialGains (Tables 1-3).
-    control : study.controllers.ControlParameters.
-    sensors : study.sensors.SensorParameters (calibration W, H_d; filter gains).
-    network : study.network.NetworkParameters (the protocol's schedule).
+    gains : study.vehicle.potentials.PotentialGains (Tables 1-3).
+    control : study.parameters.control.ControlParameters.
+    sensors : study.parameters.sensors.SensorParameters (calibration W, H_d; filter gains).
+    network : study.parameters.network.NetworkParameters (the protocol's schedule).
     H, max_thrust : thruster allocation matrix (6,8) and limits (8,).
     weight_feedforward : float
         Vertical world force this vehicle adds to carry its share of the object [N] (up < 0 in NED).
@@ -56,7 +62,7 @@ class AgentKnowledge:
         with it the agent adds the Object-Environment layer (sec. 2.1.4, scenario option
         ``object_environment``); None leaves the layer off.
     mag_W, mag_H_d : the vehicle's magnetometer calibration *estimate* (eq. 41; truth plus a residual
-        error, :func:`study.sensors.calibration_estimate`); None = the table's values.
+        error, :func:`study.world.sensors.calibration_estimate`); None = the table's values.
     """
     index: int
     n_vehicles: int
@@ -93,7 +99,7 @@ class IdealDistances:
 @dataclass(frozen=True)
 class SensorReadings:
     """One control period of one vehicle's own sensors."""
-    t: float                         #: the vehicle's own clock [s] (study.sensors.Clock)
+    t: float                         #: the vehicle's own clock [s] (study.world.sensors.Clock)
     acc: np.ndarray
     gyro: np.ndarray
     mag: np.ndarray

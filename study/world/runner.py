@@ -21,9 +21,9 @@ import pandas as pd
 from mbs_models.system import rotation_to_rpy
 from study import exits
 from study.parameters import load_parameters
-from study.recorder import Recorder
-from study.scenario import Scenario, check_duration, load_scenario
-from study.world import World
+from study.world.recorder import Recorder
+from study.world.scenario import Scenario, check_duration, load_scenario
+from study.world.world import World
 
 OVT = exu.OutputVariableType
 

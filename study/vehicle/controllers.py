@@ -69,210 +69,31 @@ The tests check the discrete closed loop (zero-order hold, thruster lag) over th
 """
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from scipy.optimize import linprog, nnls
 
-from study.parameters import rule_holds
-from mbs_models.rotations import rotation_to_rpy
 from mbs_models.arm import (
     N_JOINTS,
     DHTable,
-    damped_pseudoinverse,
-    forward_kinematics,
-    geometric_jacobian,
-    link_transforms,
-    manipulability,
-    manipulability_and_gradient,
-    manipulability_gradient,
-    pose_error,
     _jacobian_from_transforms,
+    damped_pseudoinverse,
+    link_transforms,
+    manipulability_and_gradient,
+    pose_error,
 )
+from mbs_models.rotations import rotation_to_rpy
+from study.parameters.control import ControlParameters
 
 __all__ = [
-    "TABLE_FILE",
-    "SCHEMA",
-    "ControlParameters",
     "wrap_angle",
-    "rotation_to_rpy",
     "euler_rate_matrix",
     "PID",
     "VehicleController",
     "ThrusterAllocator",
-    "ThrusterDynamics",
     "ArmController",
 ]
-
-#: File name of the control parameter table under ``params/``.
-TABLE_FILE = "control.csv"
-
-#: Schema of :data:`TABLE_FILE`: symbol -> (unit, rule), rules as in
-#: :func:`study.parameters.read_symbol_table`.
-SCHEMA: dict[str, tuple[str, str]] = {
-    "dt": ("s", "pos"),
-    "kp_roll": ("N m/rad", "pos"),
-    "ki_roll": ("N m/(rad s)", "nonneg"),
-    "kd_roll": ("N m s/rad", "nonneg"),
-    "kp_pitch": ("N m/rad", "pos"),
-    "ki_pitch": ("N m/(rad s)", "nonneg"),
-    "kd_pitch": ("N m s/rad", "nonneg"),
-    "kp_yaw": ("N m/rad", "pos"),
-    "ki_yaw": ("N m/(rad s)", "nonneg"),
-    "kd_yaw": ("N m s/rad", "nonneg"),
-    "att_integral_limit": ("N m", "pos"),
-    "kp_pos": ("N/m", "pos"),
-    "ki_pos": ("N/(m s)", "nonneg"),
-    "kd_pos": ("N s/m", "nonneg"),
-    "pos_integral_limit": ("N", "pos"),
-    "setpoint_weight": ("1", "pos"),
-    "clik_gain": ("1/s", "pos"),
-    "clik_damping": ("1", "nonneg"),
-    "clik_k0": ("rad^2/(m^3 s)", "nonneg"),
-    "joint_rate_limit": ("rad/s", "pos"),
-    "weight_compensation": ("1", "nonneg"),
-    "estimator_accel_sigma": ("m/s^2", "pos"),
-}
-
-
-
-# ----------------------------------------------------------------------------
-# Parameters
-# ----------------------------------------------------------------------------
-@dataclass(frozen=True)
-class ControlParameters:
-    """Gains and limits of the controllers of one I-AUV (``params/control.csv``).
-
-    Attributes
-    ----------
-    dt : float
-        Control period [s] (paper sec. 2.2: ``Delta t = 0.1 s``).
-    kp_roll, kp_pitch, kp_yaw : float
-        Proportional attitude gains [N m/rad].
-    ki_roll, ki_pitch, ki_yaw : float
-        Integral attitude gains [N m/(rad s)].
-    kd_roll, kd_pitch, kd_yaw : float
-        Derivative attitude gains on the gyro rates [N m s/rad].
-    att_integral_limit : float
-        Bound on the magnitude of each integral attitude torque ``ki * int(e)`` [N m].
-    kp_pos, ki_pos, kd_pos : float
-        Position PID gains of the 6-DOF approach mode, same on x, y, z [N/m, N/(m s), N s/m].
-    pos_integral_limit : float
-        Bound on the magnitude of each integral force ``ki_pos * int(e)`` [N].
-    setpoint_weight : float
-        Set-point weight ``b`` in (0, 1] of the attitude and position PIDs (see :class:`PID`).
-    clik_gain : float
-        Gain ``K`` on the pose error of the CLIK (Fig. 14) [1/s].
-    clik_damping : float
-        Damping factor ``k`` of the damped least-squares inverse (eq. 37) [1, on a
-        Jacobian in m and 1].
-    clik_k0 : float
-        Gain ``k_0`` of the manipulability gradient (eq. 35) [rad^2/(m^3 s)].
-    joint_rate_limit : float
-        Largest joint rate commanded by the CLIK [rad/s].
-    weight_compensation : float
-        Fraction of the carried object's known weight in water that the vehicles add as a
-        feed-forward vertical force, shared equally (0 = none, 1 = all) [1].
-    estimator_accel_sigma : float
-        Process noise of the world-position propagator between external fixes: standard
-        deviation of the unmodelled horizontal acceleration [m/s^2].
-    """
-
-    dt: float
-    kp_roll: float
-    ki_roll: float
-    kd_roll: float
-    kp_pitch: float
-    ki_pitch: float
-    kd_pitch: float
-    kp_yaw: float
-    ki_yaw: float
-    kd_yaw: float
-    att_integral_limit: float
-    kp_pos: float
-    ki_pos: float
-    kd_pos: float
-    pos_integral_limit: float
-    setpoint_weight: float
-    clik_gain: float
-    clik_damping: float
-    clik_k0: float
-    joint_rate_limit: float
-    weight_compensation: float
-    estimator_accel_sigma: float
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = float(getattr(self, f.name))
-            unit, rule = SCHEMA[f.name]
-            if not math.isfinite(value) or not rule_holds(rule, value):
-                raise ValueError(f"ControlParameters.{f.name} = {getattr(self, f.name)!r} [{unit}] "
-                                 f"breaks rule {rule!r}")
-            object.__setattr__(self, f.name, value)
-        if self.setpoint_weight > 1.0:
-            raise ValueError(f"ControlParameters.setpoint_weight = {self.setpoint_weight} must be <= 1")
-
-    @classmethod
-    def from_values(cls, values: Mapping[str, float]) -> "ControlParameters":
-        """Build from a mapping symbol -> value, e.g. the output of ``read_symbol_table``.
-
-        Parameters
-        ----------
-        values : Mapping[str, float]
-            Exactly the symbols of :data:`SCHEMA`.
-
-        Returns
-        -------
-        ControlParameters
-
-        Raises
-        ------
-        ValueError
-            If a symbol is missing or unknown, or a value breaks its rule.
-        """
-        missing = sorted(set(SCHEMA) - set(values))
-        extra = sorted(set(values) - set(SCHEMA))
-        if missing or extra:
-            raise ValueError(f"ControlParameters.from_values: missing symbols {missing}, "
-                             f"unknown symbols {extra}")
-        return cls(**{k: float(values[k]) for k in SCHEMA})
-
-    @classmethod
-    def from_table(cls, path=None) -> "ControlParameters":
-        """Read and validate ``params/control.csv`` (or ``path``).
-
-        Parameters
-        ----------
-        path : path-like, optional
-            Table to read; default ``study.paths.PARAMS_DIR / TABLE_FILE``.
-
-        Returns
-        -------
-        ControlParameters
-        """
-        from study.parameters import read_symbol_table
-        from study.paths import PARAMS_DIR
-
-        return cls.from_values(read_symbol_table(PARAMS_DIR / TABLE_FILE if path is None else path,
-                                                 SCHEMA))
-
-    @property
-    def kp_att(self) -> np.ndarray:
-        """Proportional attitude gains ``[roll, pitch, yaw]`` [N m/rad]."""
-        return np.array([self.kp_roll, self.kp_pitch, self.kp_yaw])
-
-    @property
-    def ki_att(self) -> np.ndarray:
-        """Integral attitude gains ``[roll, pitch, yaw]`` [N m/(rad s)]."""
-        return np.array([self.ki_roll, self.ki_pitch, self.ki_yaw])
-
-    @property
-    def kd_att(self) -> np.ndarray:
-        """Derivative attitude gains ``[roll, pitch, yaw]`` [N m s/rad]."""
-        return np.array([self.kd_roll, self.kd_pitch, self.kd_yaw])
 
 
 # ----------------------------------------------------------------------------
@@ -738,89 +559,6 @@ class ThrusterAllocator:
         return S, self.H @ S
 
     __call__ = allocate
-
-
-# ----------------------------------------------------------------------------
-# Thruster dynamics
-# ----------------------------------------------------------------------------
-class ThrusterDynamics:
-    """First-order lag of each thruster, ``tau_k dS_k/dt = S_cmd,k - S_k``.
-
-    With the command held over a step ``h`` (zero-order hold), the exact update is
-
-        S <- a S + (1 - a) S_cmd,     a = exp(-h / tau_k),
-
-    so the response to a command step reaches ``1 - 1/e`` (63 %) at ``t = tau_k``
-    whatever the step. :meth:`step` accepts any ``h``, so a simulator can advance the
-    lag at its own integration step while the controller holds the command for ``dt``.
-
-    Parameters
-    ----------
-    time_constant : array_like, shape (n,)
-        ``tau_k`` [s], > 0.
-    dt : float
-        Default step [s] (the control period).
-    H : array_like, shape (6, n), optional
-        Configuration matrix, for :meth:`wrench`.
-    max_thrust : array_like, shape (n,), optional
-        If given, commands are clipped to ``+-max_thrust``.
-
-    Attributes
-    ----------
-    thrust : numpy.ndarray, shape (n,)
-        Actual thrusts ``S`` [N].
-    """
-
-    def __init__(self, time_constant, dt: float, H=None, max_thrust=None):
-        tc = np.asarray(time_constant, dtype=float).reshape(-1)
-        if np.any(~(tc > 0)):
-            raise ValueError("ThrusterDynamics: time constants must be > 0")
-        if not (dt > 0):
-            raise ValueError("ThrusterDynamics: dt must be > 0")
-        self.time_constant = tc
-        self.dt = float(dt)
-        self.H = None if H is None else np.asarray(H, dtype=float)
-        if self.H is not None and self.H.shape != (6, tc.size):
-            raise ValueError(f"ThrusterDynamics: H must be (6, {tc.size}), got {self.H.shape}")
-        self.max_thrust = None if max_thrust is None else np.asarray(max_thrust, dtype=float)
-        self._h, self._a = None, None
-        self.reset()
-
-    def reset(self, thrust=None) -> None:
-        """Set the actual thrusts (default zero)."""
-        self.thrust = (np.zeros(self.time_constant.size) if thrust is None
-                       else np.asarray(thrust, dtype=float).reshape(self.time_constant.size).copy())
-
-    def step(self, command, dt: float | None = None) -> np.ndarray:
-        """Advance the lag by ``dt`` (default the control period) with ``command`` held.
-
-        Parameters
-        ----------
-        command : array_like, shape (n,)
-            Commanded thrusts [N].
-        dt : float, optional
-            Step [s].
-
-        Returns
-        -------
-        numpy.ndarray, shape (n,)
-            Actual thrusts at the end of the step.
-        """
-        h = self.dt if dt is None else float(dt)
-        cmd = np.asarray(command, dtype=float).reshape(self.time_constant.size)
-        if self.max_thrust is not None:
-            cmd = np.clip(cmd, -self.max_thrust, self.max_thrust)
-        if h != self._h:                 # the decay factors of the last step size, kept (a solver step is fixed)
-            self._h, self._a = h, np.exp(-h / self.time_constant)
-        a = self._a
-        self.thrust = a * self.thrust + (1.0 - a) * cmd
-        return self.thrust.copy()
-
-    def wrench(self) -> np.ndarray:
-        """Body wrench of the actual thrusts, ``H S_actual`` (6,)."""
-        if self.H is None:
-            raise ValueError("ThrusterDynamics.wrench: constructed without H")
-        return self.H @ self.thrust
 
 
 # ----------------------------------------------------------------------------

@@ -21,7 +21,7 @@ reaches the surface vehicle, the USBL measures the reply (eq. 38, relative posit
 time) and the fix (filtered GPS + USBL, time stamped by the surface clock) goes out in the next
 surface slot.
 
-Clocks. Every node has a :class:`study.sensors.Clock`; an agent's readings carry its own clock,
+Clocks. Every node has a :class:`study.world.sensors.Clock`; an agent's readings carry its own clock,
 and messages carry their sender's clock (zero offsets and drifts by default).
 """
 from __future__ import annotations
@@ -31,13 +31,24 @@ import exudyn as exu
 
 from mbs_models import build_system
 from mbs_models.system import grasp_frames, rotation_to_rpy
-from study.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
-from study.controllers import ThrusterDynamics
-from study import estimation as est
-from study.network import SURFACE, AcousticNetwork, Schedule, check_geometry, scenario_max_distance
-from study.potentials import PotentialGains
-from study.sensors import (Clock, Echosounder, Gps, Imu, JointEncoders, PressureSensor, ScanningSonar, Usbl,
-                           calibration_estimate)
+from study.vehicle.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
+from study.world.thrusters import ThrusterDynamics
+from study.vehicle import estimation as est
+from study.parameters.network import SURFACE
+from study.world.channel import AcousticNetwork, check_geometry, scenario_max_distance
+from study.parameters.schedule import Schedule
+from study.vehicle.potentials import PotentialGains
+from study.world.sensors import (
+    Clock,
+    Echosounder,
+    Gps,
+    Imu,
+    JointEncoders,
+    PressureSensor,
+    ScanningSonar,
+    Usbl,
+    calibration_estimate,
+)
 
 OVT = exu.OutputVariableType
 
@@ -48,7 +59,7 @@ class World:
     Parameters
     ----------
     parameters : study.parameters.Parameters
-    scenario : study.scenario.Scenario
+    scenario : study.world.scenario.Scenario
     n_vehicles : int
     """
 

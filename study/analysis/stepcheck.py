@@ -4,9 +4,9 @@ Runs a scenario (default the paper's) at the solver step h of ``params/simulatio
 ``--step``), at h/2 and at h/4, and compares the coarse run with each finer one:
 
 * the object's and every vehicle's trajectory: the largest position difference over the whole run
-  must stay within :data:`study.tolerances.TRAJECTORY_AGREEMENT` (1 cm);
+  must stay within :data:`study.analysis.tolerances.TRAJECTORY_AGREEMENT` (1 cm);
 * every metric of ``metrics.json``: each numeric leaf within the agreement tolerance of its metric
-  (:data:`study.tolerances.METRIC_AGREEMENT`), flags equal.
+  (:data:`study.analysis.tolerances.METRIC_AGREEMENT`), flags equal.
 
 Writes ``reports/stepcheck/summary.json`` (CONTRACTS.md) through :class:`study.outputs.AtomicOutputs`
 (a temporary sibling renamed into place when complete). Only the paper scenario over its full duration
@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from study import exits
-from study import tolerances as tol
+from study.analysis import tolerances as tol
 from study.paths import stepcheck_dir
 
 #: The row of the solver step, as a parameter override key (file, symbol).
@@ -102,11 +102,11 @@ def run(scenario="paper", step: float | None = None, duration: float | None = No
     folder : parameter folder, used when ``parameters`` is not given.
     parameters : Parameters, optional (already loaded, e.g. by the CLI's ``--params``).
     """
-    from study import metrics as metrics_mod
+    from study.analysis import metrics as metrics_mod
     from study.outputs import AtomicOutputs, provenance
     from study.parameters import load_parameters
-    from study.runner import run_scenario
-    from study.scenario import Scenario, check_duration, load_scenario
+    from study.world.runner import run_scenario
+    from study.world.scenario import Scenario, check_duration, load_scenario
 
     p = load_parameters(folder) if parameters is None else parameters
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario or "paper")

@@ -4,7 +4,7 @@ A profile is a complete network table (same schema as ``params/network.csv``) th
 default one; everything else stays as shipped. ``lowrate`` runs the channel at 500 bit/s with the
 paper's upper Delta T of 10 s and G_d every 20 s (every choice is stated in its rows).
 
-``python -m study.profiles lowrate [--params FOLDER] [--duration S]`` prints the schedule, runs the
+``python -m study.analysis.profiles lowrate [--params FOLDER] [--duration S]`` prints the schedule, runs the
 paper scenario on the profile and writes ``reports/profiles/NAME[-<d>s]/`` (``metrics.json``,
 ``timeseries.csv``, ``network_log.csv``, ``summary.json``) atomically through
 :class:`study.outputs.AtomicOutputs`, never over ``reports/paper/``. Exit status as for
@@ -16,7 +16,9 @@ import argparse
 import dataclasses
 import sys
 
-from study.network import SCHEMA, NetworkParameters, Schedule, channel_summary, n_vehicles_of
+from study.parameters.network import SCHEMA, NetworkParameters
+from study.parameters.schedule import Schedule, n_vehicles_of
+from study.world.channel import channel_summary
 from study.parameters import ParameterError, load_parameters, read_symbol_table
 from study.paths import NETWORK_PROFILES_DIR, profile_dir
 
@@ -39,7 +41,7 @@ def load_profile(name: str, parameters=None):
 def build_parser() -> argparse.ArgumentParser:
     from study.cli import add_duration_option, add_params_option
     from study.exits import EXIT_CODES_HELP
-    ap = argparse.ArgumentParser(prog="python -m study.profiles", description=__doc__.split("\n")[0],
+    ap = argparse.ArgumentParser(prog="python -m study.analysis.profiles", description=__doc__.split("\n")[0],
                                  epilog=EXIT_CODES_HELP)
     ap.add_argument("name", help="network profile (params/network_profiles/NAME.csv)")
     add_params_option(ap)
@@ -52,11 +54,11 @@ def build_parser() -> argparse.ArgumentParser:
 def _cmd_profile(args) -> int:
     """Run the paper scenario on profile ``args.name`` and write ``reports/profiles/NAME[-<d>s]/`` atomically."""
     from study import exits
-    from study import metrics as metrics_mod
+    from study.analysis import metrics as metrics_mod
     from study.cli import load_common
     from study.outputs import AtomicOutputs, write_json
-    from study.runner import run_into
-    from study.scenario import load_scenario
+    from study.world.runner import run_into
+    from study.world.scenario import load_scenario
     base, _ = load_common(args)
     p = load_profile(args.name, base)
     sc = load_scenario("paper")

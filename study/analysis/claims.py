@@ -2,9 +2,9 @@
 
 One list, :data:`CLAIMS`, holds every claim the package checks on the reproduced paper scenario:
 its text (in the package's words), the metric it reads from ``metrics.json`` (the output of
-:func:`study.metrics.compute`), the comparison, the threshold and the reason for that threshold.
+:func:`study.analysis.metrics.compute`), the comparison, the threshold and the reason for that threshold.
 :func:`evaluate` turns a metrics dict into one row per checked quantity. ``tests/test_paper.py``
-asserts these rows and the report (:mod:`study.report`) typesets them, so both use the same code.
+asserts these rows and the report (:mod:`study.analysis.report`) typesets them, so both use the same code.
 
 A claim whose metric is absent from the dict (an older ``metrics.json``, or a scenario without
 obstacles) gives a row with ``value None`` and ``passed None``: not evaluated, never a pass.

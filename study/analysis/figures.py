@@ -2,9 +2,9 @@
 
 The module only draws. Its inputs are
 
-* the time series of a run (``pandas.DataFrame`` written by :mod:`study.runner`, one row every
+* the time series of a run (``pandas.DataFrame`` written by :mod:`study.world.runner`, one row every
   0.1 s, world frame NED: x north, y east, z down);
-* the :class:`study.scenario.Scenario` of that run (obstacles, desired path G_d(t));
+* the :class:`study.world.scenario.Scenario` of that run (obstacles, desired path G_d(t));
 * the :class:`study.parameters.Parameters` (Table 1 radius R, Table 3 influence distance d_O,
   hull and object boxes).
 
@@ -25,7 +25,7 @@ Conventions of the drawings
   shown without mirror image); z is labelled "down".
 * Angles are plotted in degrees, unwrapped in time so that a heading passing through +-180 deg
   draws a continuous curve.
-* Figs. 5-7 use the signed convention of :mod:`study.potentials`: f > 0 repulsive, f < 0
+* Figs. 5-7 use the signed convention of :mod:`study.vehicle.potentials`: f > 0 repulsive, f < 0
   attractive. Repulsive curves grow like 1/d^2 towards d = 0; their y axis is cut at the value
   reached at a quarter of the bound (the cut is written on the panel).
 """
@@ -40,7 +40,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 from matplotlib.ticker import MaxNLocator
 
-from study.potentials import FIGURE_CURVES, PotentialGains, characteristic_curves
+from study.vehicle.potentials import FIGURE_CURVES, PotentialGains, characteristic_curves
 
 __all__ = [
     "DPI",
@@ -494,7 +494,7 @@ def fig15_initial_conditions(df, sc, p) -> FigureResult:
     ----------
     df : pandas.DataFrame
         Time series of the run; the first row gives the initial poses.
-    sc : study.scenario.Scenario
+    sc : study.world.scenario.Scenario
         Obstacles and desired trajectory.
     p : study.parameters.Parameters
         R (green circle), d_O (red circles), vehicle and object sizes.
@@ -667,7 +667,7 @@ def fig27_trajectories_3d(df, sc, p) -> FigureResult:
     ----------
     df : pandas.DataFrame
         Time series of the run.
-    sc : study.scenario.Scenario
+    sc : study.world.scenario.Scenario
         Obstacles (wireframe spheres) and desired path.
     p : study.parameters.Parameters
         Box sizes of the vehicles and the object, R.
@@ -745,7 +745,7 @@ def fig28_trajectories_xy(df, sc, p) -> FigureResult:
     ----------
     df : pandas.DataFrame
         Time series of the run.
-    sc : study.scenario.Scenario
+    sc : study.world.scenario.Scenario
         Obstacles and desired path.
     p : study.parameters.Parameters
         R (final desired sphere), vehicle and object sizes.
@@ -799,7 +799,7 @@ def draw_all(df, sc, p, out_dir, *, dpi: int = DPI, formats=("png", "pdf")) -> d
     ----------
     df : pandas.DataFrame
         Time series of the run.
-    sc : study.scenario.Scenario
+    sc : study.world.scenario.Scenario
         The scenario of the run.
     p : study.parameters.Parameters
         The parameters of the run.
@@ -843,7 +843,7 @@ def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 150, d
     ----------
     df : pandas.DataFrame
         Time series of the run.
-    sc : study.scenario.Scenario
+    sc : study.world.scenario.Scenario
         Obstacles and desired path.
     p : study.parameters.Parameters
         R, d_O and the box sizes.

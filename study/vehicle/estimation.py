@@ -178,7 +178,7 @@ class PositionPropagator:
 class ObstacleTracker:
     """Association of unlabelled echosounder returns with obstacle tracks (input of eq. 22).
 
-    The scanning head (:class:`study.sensors.ScanningSonar`) gives one held return per sector,
+    The scanning head (:class:`study.world.sensors.ScanningSonar`) gives one held return per sector,
     without saying which obstacle it came from. Each control period the agent turns the held
     returns into world-frame vectors vehicle -> echo point (attitude from the IMU, own motion
     since each ping removed) and calls :meth:`update`:

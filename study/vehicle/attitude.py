@@ -1,0 +1,365 @@
+"""On-board attitude estimation: magnetometer compensation (eq. 41) and the Mahony explicit
+complementary filter (sec. 3.3.2), with its quaternion helpers and input checks.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
+from study.parameters.sensors import SensorParameters
+
+__all__ = [
+    "MahonyFilter",
+    "Attitude",
+    "compensate_magnetometer",
+    "quat_to_matrix",
+    "matrix_to_quat",
+]
+
+
+def _positive(value, name: str) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _vectors(x, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (3,) or (n, 3), got {arr.shape}")
+    return arr
+
+
+def _rotation(R, name: str) -> np.ndarray:
+    arr = np.asarray(R, dtype=float)
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (3, 3) or (n, 3, 3), got {arr.shape}")
+    return arr
+
+
+def quat_to_matrix(q) -> np.ndarray:
+    """Rotation matrix of a unit Hamilton quaternion ``[w, x, y, z]``.
+
+    Parameters
+    ----------
+    q : array_like, shape (4,)
+        Quaternion of the body-to-world rotation (normalised here).
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+        ``R_wb``, mapping body vectors to the world frame.
+    """
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def matrix_to_quat(R) -> np.ndarray:
+    """Unit Hamilton quaternion ``[w, x, y, z]`` (w >= 0) of a rotation matrix.
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation matrix.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4,)
+    """
+    R = np.asarray(R, dtype=float)
+    tr = np.trace(R)
+    # Shepperd's method: pivot on the largest of w^2, x^2, y^2, z^2
+    diag = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    k = int(np.argmax(diag))
+    if k == 0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
+    elif k == 1:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = [(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s]
+    elif k == 2:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = [(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, (R[1, 2] + R[2, 1]) / s]
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
+    q = np.array(q)
+    q /= np.linalg.norm(q)
+    return -q if q[0] < 0 else q
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ])
+
+
+def compensate_magnetometer(m, W, H_d) -> np.ndarray:
+    """Remove hard- and soft-iron disturbances from magnetometer readings (eq. 41).
+
+    Inverts the deterministic part of eq. 41, ``m = W R^T H^N + H_d``, with a known
+    calibration: ``W^{-1} (m - H_d)``, which equals ``R^T H^N`` plus ``W^{-1}`` times
+    the noise.
+
+    Parameters
+    ----------
+    m : array_like, shape (3,) or (n, 3)
+        Raw magnetometer readings in the body frame, uT.
+    W : array_like, shape (3, 3)
+        Soft-iron matrix of the calibration.
+    H_d : array_like, shape (3,)
+        Hard-iron offset of the calibration, uT.
+
+    Returns
+    -------
+    numpy.ndarray, same shape as ``m``
+        Compensated readings, uT.
+    """
+    m = _vectors(m, "m")
+    W = np.asarray(W, dtype=float)
+    return np.linalg.solve(W, (m - np.asarray(H_d, dtype=float)).T).T
+
+
+# --------------------------------------------------------------------------- attitude
+class Attitude(NamedTuple):
+    """Attitude estimate: rotation matrix and roll, pitch, yaw."""
+
+    #: Body-to-world rotation, shape (3, 3).
+    R: np.ndarray
+    #: Roll, pitch, yaw (ZYX), rad, shape (3,).
+    rpy: np.ndarray
+
+
+class MahonyFilter:
+    """Explicit nonlinear complementary filter on SO(3) (Mahony, Hamel, Pflimlin 2008).
+
+    The paper fuses the IMU readings with this filter (its ref. [41]) and then
+    models the result as truth plus noise (eq. 42). The eq. 42 output model is not used here
+    (it was removed): every agent runs this filter on its own raw IMU readings, so the attitude
+    error comes from the sensors and the calibration residual, and the datasheet figures
+    ``att_sigma_*`` are the acceptance figures the filter is checked against in the tests.
+    ``mag_reference="heading"`` (used by the agents) lets the magnetometer correct the heading
+    only, so that a calibration residual cannot tilt roll and pitch.
+    This class implements the filter itself, in the quaternion form of Mahony et
+    al.'s explicit complementary filter with bias estimation:
+
+    .. math::
+
+        \\omega_{mes} = \\sum_i k_i\\, v_i \\times \\hat v_i, \\qquad
+        \\dot{\\hat b} = -k_I\\, \\omega_{mes}, \\qquad
+        \\dot{\\hat q} = \\tfrac12\\, \\hat q \\otimes (0,\\ \\Omega_y - \\hat b + k_P\\, \\omega_{mes})
+
+    with the measured directions ``v_i`` in the body frame and their predictions
+    ``hat v_i = hat R^T v0_i`` from the reference directions ``v0_i`` in the world
+    frame:
+
+    * gravity: ``v_1 = -a / |a|`` (the accelerometer reading negated points down,
+      eq. 39 at rest), ``v0_1 = [0, 0, 1]`` (NED down);
+    * magnetic field: ``v_2 = m / |m|`` (compensated reading), and either
+      ``v0_2 = H^N / |H^N|`` (``mag_reference="known"``, Mahony's form with a known
+      reference), or ``v0_2`` rebuilt at each step from the measurement rotated to the
+      world with the current estimate, ``h = hat R v_2``, as
+      ``[sqrt(h_x^2 + h_y^2), 0, h_z] / |h|`` (``mag_reference="horizontal"``, the
+      variant of the ``ahrs`` package: the magnetometer then corrects heading only
+      and points the estimate to magnetic north).
+
+    Discrete step of length ``dt``: the bias estimate is updated first, then the
+    quaternion is multiplied by the exact exponential of the corrected rate over
+    ``dt`` and renormalised. A vector whose reading is zero (or a ``mag`` of None)
+    is left out of ``omega_mes``.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain ``k_P``, rad/s.
+    ki : float
+        Integral gain ``k_I``, rad/s^2 (0 disables the bias estimate).
+    w_acc, w_mag : float
+        Weights ``k_1``, ``k_2`` of the gravity and magnetic directions.
+    H_N : array_like, shape (3,)
+        Earth magnetic field in the world NED frame (any unit; only its direction
+        is used, and only with ``mag_reference="known"``).
+    R0 : array_like, shape (3, 3), optional
+        Initial attitude estimate (identity if omitted); may be wrong.
+    bias0 : array_like, shape (3,), optional
+        Initial gyro-bias estimate, rad/s (zero if omitted).
+    mag_reference : {"known", "horizontal"}
+        How the magnetic reference direction is formed (see above).
+    """
+
+    def __init__(self, kp: float, ki: float, w_acc: float, w_mag: float, H_N, *,
+                 R0=None, bias0=None, mag_reference: str = "known"):
+        self.kp = _positive(kp, "kp")
+        self.ki = float(ki)
+        if not (math.isfinite(self.ki) and self.ki >= 0):
+            raise ValueError(f"ki must be a finite number >= 0, got {ki!r}")
+        self.w_acc, self.w_mag = float(w_acc), float(w_mag)
+        if not (self.w_acc >= 0 and self.w_mag >= 0):
+            raise ValueError("w_acc and w_mag must be >= 0")
+        H_N = np.asarray(H_N, dtype=float).reshape(3)
+        norm = np.linalg.norm(H_N)
+        if not norm > 0:
+            raise ValueError("H_N must be a non-zero vector")
+        self.mag_direction = H_N / norm
+        if mag_reference not in ("known", "horizontal", "heading"):
+            raise ValueError(f"mag_reference must be 'known', 'horizontal' or 'heading', got {mag_reference!r}")
+        self.mag_reference = mag_reference
+        self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
+        self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
+
+    @classmethod
+    def from_parameters(cls, params: SensorParameters, **kwargs) -> "MahonyFilter":
+        """Filter with the gains, weights and ``H^N`` of ``params``.
+
+        Parameters
+        ----------
+        params : SensorParameters
+        **kwargs
+            ``R0``, ``bias0``, ``mag_reference`` as in the constructor.
+
+        Returns
+        -------
+        MahonyFilter
+        """
+        return cls(params.mahony_kp, params.mahony_ki, params.mahony_w_acc,
+                   params.mahony_w_mag, params.H_N, **kwargs)
+
+    @staticmethod
+    def attitude_from_vectors(acc, mag, H_N) -> np.ndarray:
+        """Attitude from one accelerometer and one magnetometer reading (TRIAD).
+
+        A way to start the filter close to the truth instead of from an arbitrary
+        guess: the down direction ``-acc/|acc|`` and the magnetic field are matched
+        to ``[0, 0, 1]`` and ``H^N`` in the world frame, gravity exactly and the
+        field in the plane it spans with gravity.
+
+        Parameters
+        ----------
+        acc : array_like, shape (3,)
+            Accelerometer reading at rest (or with negligible acceleration), body frame.
+        mag : array_like, shape (3,)
+            Compensated magnetometer reading, body frame.
+        H_N : array_like, shape (3,)
+            Earth magnetic field in the world NED frame.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3, 3)
+            Body-to-world rotation.
+        """
+        def triad(down, field):
+            down = down / np.linalg.norm(down)
+            east = np.cross(down, field)
+            norm = np.linalg.norm(east)
+            if not norm > 0:
+                raise ValueError("magnetic field parallel to gravity: heading undefined")
+            east /= norm
+            return np.column_stack([np.cross(east, down), east, down])
+
+        body = triad(-np.asarray(acc, dtype=float).reshape(3), np.asarray(mag, dtype=float).reshape(3))
+        world = triad(np.array([0.0, 0.0, 1.0]), np.asarray(H_N, dtype=float).reshape(3))
+        return world @ body.T
+
+    @property
+    def R(self) -> np.ndarray:
+        """Current body-to-world rotation estimate, shape (3, 3)."""
+        return quat_to_matrix(self.q)
+
+    @property
+    def rpy(self) -> np.ndarray:
+        """Current roll, pitch, yaw estimate (ZYX), rad."""
+        return matrix_to_rpy(self.R)
+
+    def correction(self, acc, mag) -> np.ndarray:
+        """Vector-mismatch term ``omega_mes`` at the current estimate.
+
+        Parameters
+        ----------
+        acc : array_like, shape (3,)
+            Accelerometer reading, body frame (any unit).
+        mag : array_like, shape (3,) or None
+            Compensated magnetometer reading, body frame (any unit), or None.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+        """
+        R = self.R
+        omega = np.zeros(3)
+        a = np.asarray(acc, dtype=float).reshape(3)
+        na = np.linalg.norm(a)
+        if na > 0 and self.w_acc > 0:
+            v = -a / na
+            v_hat = R[2]  # R^T [0, 0, 1]
+            omega += self.w_acc * _cross3(v, v_hat)
+        if mag is not None and self.w_mag > 0:
+            m = np.asarray(mag, dtype=float).reshape(3)
+            nm = np.linalg.norm(m)
+            if nm > 0:
+                v = m / nm
+                if self.mag_reference in ("known", "heading"):
+                    ref = self.mag_direction
+                else:
+                    h = R @ v
+                    ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
+                v_hat = R.T @ ref
+                w = _cross3(v, v_hat)
+                if self.mag_reference == "heading":
+                    # the magnetometer corrects heading only: its term projected on the vertical (body
+                    # frame R^T e_z), so a residual calibration error cannot tilt roll and pitch (which
+                    # would leak gravity into the accelerometer-driven position propagation)
+                    w = float(w @ R[2]) * R[2]
+                omega += self.w_mag * w
+        return omega
+
+    def update(self, gyro, acc, mag, dt: float) -> Attitude:
+        """Advance the estimate by one sample.
+
+        Parameters
+        ----------
+        gyro : array_like, shape (3,)
+            Gyroscope reading, body frame, rad/s.
+        acc : array_like, shape (3,)
+            Accelerometer reading, body frame, m/s^2 (only its direction is used).
+        mag : array_like, shape (3,) or None
+            Compensated magnetometer reading, body frame (only its direction is used).
+        dt : float
+            Time since the previous sample, s.
+
+        Returns
+        -------
+        Attitude
+            The new estimate ``(R, rpy)``.
+        """
+        dt = _positive(dt, "dt")
+        omega_mes = self.correction(acc, mag)
+        self.bias = self.bias - self.ki * omega_mes * dt
+        rate = np.asarray(gyro, dtype=float).reshape(3) - self.bias + self.kp * omega_mes
+        angle = float(np.linalg.norm(rate)) * dt
+        if angle > 0:
+            axis = rate / np.linalg.norm(rate)
+            dq = np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * axis])
+            q = _quat_mul(self.q, dq)
+            self.q = q / np.linalg.norm(q)
+        R = self.R
+        return Attitude(R, matrix_to_rpy(R))
+
+
+def _cross3(a, b) -> np.ndarray:
+    """Cross product of two 3-vectors in plain floats (np.cross costs ~20x more on one pair)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

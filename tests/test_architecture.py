@@ -1,0 +1,62 @@
+"""The rooms of ``study/`` and the direction of their imports (module level, by walking the source).
+
+- ``study.vehicle`` (the I-AUV's own software) imports only the parameter layer, ``mbs_models.arm`` and
+  ``mbs_models.rotations``: it never imports ``study.world``, so an agent cannot reach the true state;
+- ``study.parameters`` imports no room above it;
+- ``study.world`` never imports analysis or the study engine;
+- ``mbs_models`` knows nothing of ``study``.
+"""
+import ast
+
+import pytest
+
+from study.paths import PROJ_ROOT
+
+
+def _imports(package: str) -> dict[str, set[str]]:
+    """Module name -> the modules it imports (absolute names), for every module of a package."""
+    root = PROJ_ROOT / package.replace(".", "/")
+    out = {}
+    for path in sorted(root.rglob("*.py")):
+        mod = ".".join(path.relative_to(PROJ_ROOT).with_suffix("").parts)
+        names = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names.update(a.name for a in node.names)
+            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+                # "from pkg import x" is recorded as "pkg.x" (x a submodule or a name of pkg)
+                names.update(f"{node.module}.{a.name}" for a in node.names)
+        out[mod] = names
+    return out
+
+
+def _offenders(package, forbidden):
+    bad = []
+    for mod, names in _imports(package).items():
+        for name in names:
+            if any(name == f or name.startswith(f + ".") for f in forbidden):
+                bad.append(f"{mod} imports {name}")
+    return sorted(bad)
+
+
+@pytest.mark.parametrize("package, forbidden", [
+    ("study/vehicle", ("study.world", "study.analysis", "study.sweeps", "study.runner", "study.cli",
+                       "mbs_models.system", "mbs_models.hydrodynamics", "exudyn")),
+    ("study/parameters", ("study.vehicle", "study.world", "study.analysis", "study.sweeps")),
+    ("study/world", ("study.analysis", "study.sweeps")),
+    ("mbs_models", ("study",)),
+])
+def test_no_import_runs_up_or_across(package, forbidden):
+    bad = _offenders(package, forbidden)
+    assert not bad, f"{package}: imports against the architecture: {bad}"
+
+
+def test_vehicle_imports_only_parameters_arm_and_rotations():
+    allowed = ("study.vehicle", "study.parameters", "mbs_models.arm", "mbs_models.rotations")
+    bad = []
+    for mod, names in _imports("study/vehicle").items():
+        for name in names:
+            if name.split(".")[0] in ("study", "mbs_models") and not any(
+                    name == a or name.startswith(a + ".") for a in allowed):
+                bad.append(f"{mod} imports {name}")
+    assert not bad, f"the vehicle's software reaches outside parameters, arm kinematics and rotations: {sorted(set(bad))}"
