@@ -85,7 +85,8 @@ def params_folder(args) -> Path | None:
 
 
 def load_common(args):
-    """(parameters, scenario or None) from ``--params`` and ``--scenario``, both validated."""
+    """(parameters, scenario or None) from ``--params`` and ``--scenario``, both validated; the parameters
+    carry the scenario's own rows (``[parameters."FILE.csv"]``) when it has any."""
     from study.parameters import load_parameters
     from study.world.scenario import load_scenario
     folder = params_folder(args)
@@ -97,6 +98,9 @@ def load_common(args):
         if name.endswith(".toml") or "/" in name:
             name = path if path.is_absolute() else Path.cwd() / path
         sc = load_scenario(name)
+        if sc.parameters:                    # the scenario's own rows, validated now (before anything runs)
+            from study.world.runner import scenario_parameters
+            p = scenario_parameters(sc, p)
     return p, sc
 
 

@@ -15,7 +15,7 @@ Every command that writes results writes one (or a few, e.g. ``reports/paper/`` 
 So a folder under ``reports/`` named as a target is always a complete set from one job, and a
 folder named ``*.partial-*`` is always marked incomplete.
 
-``summary.json`` (CONTRACTS.md): ``{"completed", "failure", "command", "provenance": {...}, ...}``.
+``summary.json``: ``{"completed", "failure", "command", "provenance": {...}, ...}``.
 """
 from __future__ import annotations
 
@@ -364,6 +364,8 @@ def provenance(parameters=None, scenario=None, result=None, **extra) -> dict:
     import exudyn as exu
     from study.paths import PROJ_ROOT
     pv = {"package_version": package_version(), "git_commit": git_commit(), "exudyn_version": exu.__version__}
+    if result is not None and getattr(result, "world", None) is not None:
+        parameters = result.parameters       # what the run used: with the scenario's own rows
     if parameters is not None:
         pv["parameters_sha256"] = parameters.digest()
         pv["parameters_folder"] = str(parameters.folder)
@@ -379,8 +381,11 @@ def provenance(parameters=None, scenario=None, result=None, **extra) -> dict:
         overrides = getattr(scenario, "overrides", None)
         if overrides:
             pv["scenario_overrides"] = dict(overrides)
+        rows = getattr(scenario, "parameters", None)
+        if rows:
+            pv["scenario_parameter_rows"] = {f"{f}:{s}": v for (f, s), v in rows.items()}
     if result is not None:
-        # both spellings: CONTRACTS.md names simulated_time/wall_time, metrics.json has used the _s ones
+        # both spellings: simulated_time/wall_time, and the _s ones metrics.json has used
         pv.update({"simulated_time": result.simulated_time, "wall_time": result.wall_time,
                    "simulated_time_s": result.simulated_time, "wall_time_s": result.wall_time,
                    "failure": result.failure})

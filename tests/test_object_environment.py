@@ -66,13 +66,13 @@ def _clearance(result, params):
 
 @pytest.mark.slow
 def test_layer_lifts_the_object_clear_of_the_boulder_and_the_claims_hold():
-    """The boulder lies below the object. The default echosounder since [channel] is a horizontal scanning
-    head (``echo_scan_period`` > 0), which cannot see below the vehicle, so the layer would get no echo of
-    it; this test runs the field-of-view echosounder (``echo_scan_period = 0``, the multibeam-like model of
-    sec. 3.3.4), as an I-AUV working over the seabed would carry a downward-looking sonar."""
-    from study.parameters import load_parameters
-    params = load_parameters(overrides={("sensors.csv", "echo_scan_period"): 0.0})
+    """The boulder lies below the object. The default echosounder is a horizontal scanning head, which cannot
+    see below the vehicle; the scenario file sets the field-of-view echosounder itself (its
+    ``[parameters."sensors.csv"]`` row), as an I-AUV working over the seabed carries a downward-looking sonar."""
+    from study.world.runner import scenario_parameters
     sc = load_scenario("boulder")
+    params = scenario_parameters(sc)
+    assert params.sensors.echo_scan_period == 0.0, "the boulder scenario's own sensor row was not applied"
     with_layer = run_scenario(sc, parameters=params)
     without = run_scenario(dataclasses.replace(sc, object_environment=False), parameters=params)
     assert with_layer.failure is None and without.failure is None, (with_layer.failure, without.failure)

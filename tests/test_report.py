@@ -41,7 +41,7 @@ def write_paper_run(root, params, duration=RUN_SECONDS):
 
 
 def write_fake_study(root):
-    """A study folder following CONTRACTS.md (summary, results, analysis with indices and one figure)."""
+    """A study folder laid out as study.sweeps.store writes it (summary, results, analysis with indices and one figure)."""
     from matplotlib.figure import Figure
     s = root / "studies" / "fake"
     an = s / "analysis"

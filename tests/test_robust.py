@@ -171,6 +171,44 @@ def test_scenario_bad_key_names_file_and_key_path(tmp_path, capsys, old, new, wh
     assert code == exits.EXIT_BAD_INPUT and f"'{where}'" in err, err
 
 
+
+@pytest.mark.parametrize("rows, where, expected", [
+    ('[parameters."sensor.csv"]\necho_scan_period = 0.0\n', 'parameters."sensor.csv"', "unknown parameter table"),
+    ('[parameters."sensors.csv"]\necho_scan_perod = 0.0\n', 'parameters."sensors.csv".echo_scan_perod',
+     "unknown symbol of sensors.csv"),
+    ('[parameters."sensors.csv"]\necho_scan_period = "none"\n', 'parameters."sensors.csv".echo_scan_period',
+     "expected a finite number"),
+    ('[parameters]\necho_scan_period = 0.0\n', 'parameters."echo_scan_period"', "unknown parameter table"),
+])
+def test_scenario_parameter_rows_name_file_table_and_symbol(tmp_path, capsys, rows, where, expected):
+    path = scenario_file(tmp_path, PAPER_TOML + "\n" + rows)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert str(path) in msg and f"'{where}'" in msg and expected in msg, msg
+    code, _out, err = run_cli(capsys, "params", "--scenario", str(path))
+    assert code == exits.EXIT_BAD_INPUT and f"'{where}'" in err, err
+
+
+def test_scenario_parameter_row_out_of_bounds_is_bad_input_before_running(tmp_path, capsys):
+    path = scenario_file(tmp_path, PAPER_TOML + '\n[parameters."sensors.csv"]\necho_scan_period = -3.0\n')
+    sc = load_scenario(path)                       # the symbol exists; its bounds are the table's
+    assert sc.parameters == {("sensors.csv", "echo_scan_period"): -3.0}
+    code, _out, err = run_cli(capsys, "params", "--scenario", str(path))
+    assert code == exits.EXIT_BAD_INPUT, (code, err)
+    assert str(path) in err and "sensors.csv" in err and "echo_scan_period" in err and "out of range" in err, err
+
+
+def test_scenario_parameter_rows_apply_and_a_callers_override_wins():
+    from study.parameters import load_parameters
+    from study.world.runner import scenario_parameters
+    sc = load_scenario("boulder")
+    assert scenario_parameters(sc).sensors.echo_scan_period == 0.0, "the scenario's own row was not applied"
+    mine = load_parameters(overrides={("sensors.csv", "echo_scan_period"): 3.6})
+    assert scenario_parameters(sc, mine).sensors.echo_scan_period == 3.6, "a caller's override must win"
+    paper = load_parameters()
+    assert scenario_parameters(load_scenario("paper"), paper) is paper, "a scenario without rows changes nothing"
+
 def test_key_after_a_table_header_lands_in_that_table_and_is_reported(tmp_path):
     text = PAPER_TOML.replace("seed = 2015 ", "#") + "\nseed = 2\n"
     with pytest.raises(ScenarioError, match=r"'obstacles\[1\]\.seed': unknown key \('seed' is a top-level key: "

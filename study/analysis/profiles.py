@@ -74,7 +74,7 @@ def _cmd_profile(args) -> int:
             "network_profile": args.name,
             "collisions": int((res.network_log.event == "collision").sum())})
         out.stage = "computing the metrics"
-        m = metrics_mod.compute(r.timeseries, r.scenario, p, r.network_log)
+        m = metrics_mod.compute(r.timeseries, r.scenario, r.parameters, r.network_log)
         m["network_profile"] = args.name
         m["collisions"] = summary["collisions"]
         write_json(out.path / "metrics.json", m)

@@ -10,7 +10,7 @@ Outputs for scenario NAME (``paper`` by default), see :func:`study.paths.reprodu
 
 ``metrics.json`` holds every metric of :mod:`study.analysis.metrics` with its unit, plus provenance (package
 version, git commit, Exudyn version, parameter hash, seed, simulated and wall time); ``summary.json``
-(CONTRACTS.md) says whether the job completed, its failure, the exact command and the provenance.
+says whether the job completed, its failure, the exact command and the provenance.
 Everything, figures included, is written into temporary folders and renamed into place only when
 complete (:class:`study.outputs.AtomicOutputs`); a diverged or interrupted job leaves the previous
 outputs untouched and its own partial results in ``<folder>.partial-<time>/``.
@@ -73,7 +73,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
             raise exits.RunFailed(result.failure, folder)
         out.info["provenance"] = provenance(p, sc, result)
         out.stage = "computing the metrics"
-        m = metrics_mod.compute(result.timeseries, sc, p, result.network_log)
+        m = metrics_mod.compute(result.timeseries, sc, result.parameters, result.network_log)
         m["provenance"] = provenance(p, sc, result)
         (out.path / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
         files = ["timeseries.csv", "network_log.csv", "metrics.json", "summary.json"]
@@ -83,7 +83,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
             out.stage = "drawing the figures"
             t0 = time.perf_counter()
             tmp_fig.mkdir(parents=True, exist_ok=True)
-            drawn = fig_mod.draw_all(result.timeseries, sc, p, tmp_fig)
+            drawn = fig_mod.draw_all(result.timeseries, sc, result.parameters, tmp_fig)
             n_fig = len(drawn)
             if animation:
                 fig_mod.animate_top_view(result.timeseries, sc, p, tmp_fig / "animation_top_view.gif")

@@ -8,7 +8,7 @@ Runs a scenario (default the paper's) at the solver step h of ``params/simulatio
 * every metric of ``metrics.json``: each numeric leaf within the agreement tolerance of its metric
   (:data:`study.analysis.tolerances.METRIC_AGREEMENT`), flags equal.
 
-Writes ``reports/stepcheck/summary.json`` (CONTRACTS.md) through :class:`study.outputs.AtomicOutputs`
+Writes ``reports/stepcheck/summary.json`` through :class:`study.outputs.AtomicOutputs`
 (a temporary sibling renamed into place when complete). Only the paper scenario over its full duration
 at the tables' step writes ``reports/stepcheck/``; any other check goes to
 ``reports/stepchecks/NAME[-<d>s][-h<step>s]/`` (:func:`study.paths.stepcheck_dir`), so a short check is
@@ -137,7 +137,7 @@ def run(scenario="paper", step: float | None = None, duration: float | None = No
                 folder = out.abandon(failure, {**summary, "passed": False, "provenance": provenance(p, sc, r)})
                 raise exits.RunFailed(failure, folder)
             out.stage = f"computing the metrics of the run at step {hk:g} s ({lab})"
-            m = metrics_mod.compute(r.timeseries, r.scenario, variants[lab], r.network_log)
+            m = metrics_mod.compute(r.timeseries, r.scenario, r.parameters, r.network_log)
             runs[lab] = {"timeseries": r.timeseries, "metrics": m, "wall": r.wall_time,
                          "simulated": r.simulated_time}
             print(f"  {r.simulated_time:.1f} s simulated in {r.wall_time:.1f} s wall", flush=True)

@@ -46,5 +46,6 @@ from study.parameters.tables import (  # noqa: F401 (the public names of the par
     rule_holds,
     read_symbol_table,
     load_parameters,
+    table_symbols,
     displaced_link_volume,
 )

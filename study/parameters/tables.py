@@ -1574,6 +1574,16 @@ def read_symbol_table(path: str | os.PathLike, symbols: Mapping[str, tuple[str, 
     return values
 
 
+def table_symbols() -> dict[str, set[str]]:
+    """Every parameter table file and its symbols: what an override (a study factor, a scenario's
+    ``[parameters."file.csv"]`` rows) may name."""
+    out = {schema.file: set(schema.symbols) for schema in SCHEMA.values()}
+    for _name, module, _cls in _EXTRA_TABLES:
+        mod = importlib.import_module(module)
+        out[mod.TABLE_FILE] = set(mod.SCHEMA)
+    return out
+
+
 def load_parameters(folder: str | os.PathLike = "params",
                     overrides: Mapping[tuple[str, str], Any] | None = None) -> Parameters:
     """Read and validate every parameter table.

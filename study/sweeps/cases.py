@@ -251,7 +251,7 @@ def run_case(case: dict) -> dict:
             if res.failure:
                 rec["failure"] = res.failure
             else:
-                m = metrics_mod.compute(res.timeseries, sc, p, res.network_log)
+                m = metrics_mod.compute(res.timeseries, sc, res.parameters, res.network_log)
                 rec["metrics"] = {name: scalar(m, name) for name in case["metrics"]}
                 rec["status"] = "done"
             rec["parameters_sha256"] = p.digest()

@@ -33,11 +33,7 @@ def _native(fn) -> bool:
 
 def table_files() -> dict[str, set]:
     """Every parameter table file and its symbols (the targets a factor may name)."""
-    out = {schema.file: set(schema.symbols) for schema in _pm.SCHEMA.values()}
-    for _name, module, _cls in _pm._EXTRA_TABLES:
-        mod = importlib.import_module(module)
-        out[mod.TABLE_FILE] = set(mod.SCHEMA)
-    return out
+    return _pm.table_symbols()
 
 
 def _format(value) -> str:

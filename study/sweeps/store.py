@@ -1,6 +1,6 @@
 """Persistence of a study: one JSON per case the moment it completes, the table and summary rebuilt from them.
 
-Layout of ``reports/studies/NAME/`` (see CONTRACTS.md)::
+Layout of ``reports/studies/NAME/``::
 
     cases/<case_id>.json   one record per finished case (done or failed), written atomically
     results.parquet        one row per planned case, rebuilt from cases/ (atomically replaced)

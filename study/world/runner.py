@@ -20,9 +20,9 @@ import pandas as pd
 
 from mbs_models.system import rotation_to_rpy
 from study import exits
-from study.parameters import load_parameters
+from study.parameters import ParameterError, load_parameters
 from study.world.recorder import Recorder
-from study.world.scenario import Scenario, check_duration, load_scenario
+from study.world.scenario import Scenario, ScenarioError, check_duration, load_scenario
 from study.world.world import World
 
 OVT = exu.OutputVariableType
@@ -53,6 +53,33 @@ class RunResult:
     simulated_time: float
     wall_time: float
     world: World
+
+    @property
+    def parameters(self):
+        """The parameters the run used: the tables with the scenario's own rows and any overrides
+        (:func:`scenario_parameters`); metrics of this run must be computed with these."""
+        return self.world.p
+
+
+def scenario_parameters(sc: Scenario, parameters=None):
+    """The parameters a run of ``sc`` uses: ``parameters`` (default the shipped tables) with the
+    scenario's own rows (``[parameters."FILE.csv"]``) applied.
+
+    An override already carried by ``parameters`` (a study case, a caller) of the same row wins over the
+    scenario's. The rows are validated like file rows (bounds, derived checks) by
+    :func:`study.load_parameters`; an error names the scenario file, the table and the symbol, before
+    anything simulates.
+    """
+    p = load_parameters() if parameters is None else parameters
+    if not sc.parameters:
+        return p
+    if all(k in p.overrides for k in sc.parameters):
+        return p                                           # applied already, or the caller's rows win
+    merged = {**dict(sc.parameters), **dict(p.overrides)}
+    try:
+        return load_parameters(p.folder, overrides=merged)
+    except ParameterError as exc:
+        raise ScenarioError(f"{sc.path}: [parameters]: {exc}") from None
 
 
 def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
@@ -171,7 +198,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     if duration is not None:
         duration = check_duration(duration, "run_scenario(duration)")
-    p = load_parameters() if parameters is None else parameters
+    p = scenario_parameters(sc, parameters)
     n_vehicles = sc.vehicles if n_vehicles is None else int(n_vehicles)
     if p.network.usbl_vehicle > n_vehicles:
         raise exits.InputError(f"{p.folder / 'network.csv'}: usbl_vehicle = {p.network.usbl_vehicle}, but scenario "

@@ -34,6 +34,10 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     centre = [x, y, z]
     radius = 2.0
 
+    [parameters."sensors.csv"]   # optional: rows of params/ this scenario sets (any table, any symbol),
+    echo_scan_period = 0.0       # applied over the tables before anything simulates; a study's or the
+                                 # caller's override of the same row wins
+
 Validation (:func:`load_scenario`): every key at every depth must be one of the schema's (a top-level
 key written after a ``[table]`` header lands in that table and is reported there), with the right
 type, finite, and within the bounds below; the geometry must make the task meaningful (object and
@@ -114,6 +118,9 @@ class Scenario:
     overrides: Mapping[str, Any] = field(default_factory=dict)   # dotted key path -> value applied at load
     object_environment: bool = False                             # the agents add the sec. 2.1.4 layer
     vehicles: int = 4                #: number of I-AUVs (a count with a grasp layout in params/grasps.csv)
+    #: (file, symbol) -> value: the scenario's own parameter rows (``[parameters."file.csv"]``), applied over
+    #: the tables by :func:`study.world.runner.scenario_parameters` before anything simulates.
+    parameters: Mapping[tuple[str, str], float] = field(default_factory=dict)
 
 
 # --------------------------------------------------------------------------- bounds
@@ -149,7 +156,7 @@ VEHICLE_COUNTS = tuple(range(1, 5)) + tuple(sorted(GRASP_LAYOUT_SLOTS))
 # --------------------------------------------------------------------------- schema
 @dataclass(frozen=True)
 class _Key:
-    kind: str                      # "number", "int", "bool", "str", "vec3", "table", "tables"
+    kind: str                      # "number", "int", "bool", "str", "vec3", "table", "tables", "rows"
     required: bool = True
     default: Any = None
     lo: float | None = None        # bounds of a number (inclusive unless lo_open)
@@ -173,6 +180,8 @@ SCHEMA: Mapping[str, _Key] = {
     "object_environment": _Key("bool", required=False, default=False, text="true or false"),
     "vehicles": _Key("int", required=False, default=4, choices=VEHICLE_COUNTS,
                      text="number of I-AUVs: a count with a grasp layout in params/grasps.csv"),
+    "parameters": _Key("rows", required=False, default={},
+                       text='[parameters."FILE.csv"] tables of SYMBOL = number: rows of params/ this scenario sets'),
     "object": _Key("table", children={
         "position": _POS,
         "yaw": _Key("number", required=False, default=0.0, lo=-2 * math.pi, hi=2 * math.pi, text="rad"),
@@ -261,6 +270,31 @@ class _Checker:
             return f"one of {list(spec.choices)}"
         return spec.text or spec.kind
 
+    def rows(self, v, where: str) -> dict[tuple[str, str], float]:
+        """``[parameters."FILE.csv"]`` tables: a known table file -> its symbols -> finite numbers.
+
+        The symbols are checked against the tables' schemas here; the values against the rows' bounds
+        and the derived checks when the parameters are loaded with them (``load_parameters(overrides=)``).
+        """
+        from study.parameters import table_symbols
+        if not isinstance(v, dict):
+            self.fail(where, f'expected tables [{where}."FILE.csv"] of SYMBOL = number, got {v!r}')
+        known = table_symbols()
+        out = {}
+        for fname, rows in v.items():
+            at = f'{where}."{fname}"'
+            if fname not in known:
+                self.fail(at, f"unknown parameter table; expected one of {sorted(known)}")
+            if not isinstance(rows, dict) or not rows:
+                self.fail(at, f"expected a table of SYMBOL = number (at least one), got {rows!r}")
+            for sym, x in rows.items():
+                if sym not in known[fname]:
+                    self.fail(f"{at}.{sym}", f"unknown symbol of {fname}; expected one of {sorted(known[fname])}")
+                if not _is_number(x):
+                    self.fail(f"{at}.{sym}", f"expected a finite number, got {x!r}")
+                out[(fname, sym)] = float(x)
+        return out
+
     def value(self, v, spec: _Key, where: str):
         if spec.kind == "table":
             if not isinstance(v, dict):
@@ -272,6 +306,8 @@ class _Checker:
             if len(v) > MAX_OBSTACLES:
                 self.fail(where, f"{len(v)} entries: at most {MAX_OBSTACLES}")
             return tuple(self.table(x, spec.children, f"{where}[{k}].") for k, x in enumerate(v))
+        if spec.kind == "rows":
+            return self.rows(v, where)
         if spec.kind == "bool":
             if not isinstance(v, bool):
                 self.fail(where, f"expected true or false, got {v!r}")
@@ -455,7 +491,8 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         trajectory=Trajectory(tr["start"], tr["end"], tr["speed"], tr["t_start"]),
         surface_offset=sv["offset"],
         obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
-        path=path, overrides=applied, object_environment=v["object_environment"], vehicles=v["vehicles"])
+        path=path, overrides=applied, object_environment=v["object_environment"], vehicles=v["vehicles"],
+        parameters=v["parameters"])
 
 
 def _check_geometry(chk: _Checker, v: dict) -> None:
