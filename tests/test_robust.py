@@ -449,3 +449,23 @@ def test_temporary_folder_of_a_killed_process_becomes_a_marked_partial(tmp_path)
     summary = json.loads((partial / "summary.json").read_text())
     assert summary["completed"] is False and f"process {dead} ended" in summary["failure"]
     assert not stale.exists()
+
+
+def test_every_plausible_range_names_existing_rows_and_holds_the_shipped_value():
+    """``study.parameters.BOUNDS``: a range whose symbol no table has any more checks nothing (a dead rule
+    left by a renamed row), and a shipped value outside its own range would be rejected at load."""
+    import re
+    from study.parameters import BOUNDS, load_parameters, table_symbols
+    import csv
+    symbols = table_symbols()
+    p = load_parameters()
+    for fname, rules in BOUNDS.items():
+        assert fname in symbols, f"BOUNDS names {fname}, which is not a parameter table"
+        with open(p.folder / fname, newline="", encoding="utf-8") as fh:
+            values = {row["symbol"]: float(row["value"]) for row in csv.DictReader(fh)}
+        for pattern, (lo, hi, reason) in rules.items():
+            hits = [s for s in symbols[fname] if re.fullmatch(pattern, s)]
+            assert hits, f"BOUNDS[{fname!r}][{pattern!r}] matches no symbol of {fname}: a dead range ({reason})"
+            for s in hits:
+                v = values[s]
+                assert lo <= v <= hi, f"{fname}:{s} = {v} is outside its own plausible range [{lo}, {hi}]"

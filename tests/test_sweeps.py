@@ -254,4 +254,6 @@ paper = 1.0
     ind = analyze("tune")["indices"].set_index(["metric", "factor", "statistic"]).value
     best = ind[("gain", "x", "best")]
     assert 0.5 <= best <= 0.6, f"constrained optimum x = 0.5, found {best:.3f}"
+    assert ind[("cost", "(all)", "paper")] == pytest.approx(2.0, abs=1e-12), \
+        "trial 0 runs the factors' paper values (x = 1: f = 2 x = 2)"
     assert len(stored) <= 32

@@ -338,9 +338,16 @@ BOUNDS: Mapping[str, Mapping[str, tuple[float, float, str]]] = {
         r"length|breadth|height": (0.01, 100.0, "an object between 1 cm and 100 m"),
     },
     "object_mass_properties.csv": {
-        "mass": (0.01, 1.0e6, "objects between 10 g and 1000 t"),
-        "volume": (1e-6, 1.0e4, "displaced volumes between 1 cm^3 and 10 000 m^3"),
-        "added_mass_factor": (0.0, 10.0, "a scale factor on the geometric added mass; 10 is already extreme"),
+        "box_density_ratio": (0.5, 8.0, "a closed box between half the density of water (a float) and solid "
+                                        "steel (7.85 times water)"),
+        "frame_member_diameter": (0.005, 2.0, "frame tubes between 5 mm and 2 m across"),
+        "frame_member_wall": (0.0005, 0.2, "tube walls between 0.5 mm and 20 cm (the wall must also fit "
+                                           "inside the radius, checked with the construction)"),
+        "frame_material_density": (500.0, 20000.0, "structural materials from timber (about 500 kg/m^3) to "
+                                                   "tungsten alloys (about 19 000 kg/m^3)"),
+        "frame_member_Cd": (0.0, 10.0, "drag coefficients of bluff bodies are of order 1; 10 is already extreme"),
+        "frame_member_CA": (0.0, 10.0, "added-mass coefficients of cylinders and boxes are of order 1 "
+                                       "(DNV-RP-H103 App. A); 10 is already extreme"),
     },
     "environment.csv": {
         "rho_w": (990.0, 1100.0, "fresh water (998 kg/m^3) to dense brine; sea water is 1020-1030 kg/m^3"),

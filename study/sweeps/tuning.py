@@ -47,6 +47,16 @@ def cost_and_violations(spec_design_objective, spec_design_constraints, metrics:
     return cost, viol
 
 
+def paper_point(spec) -> dict:
+    """The factors' paper values (``paper = ...`` of each factor), or {} when a factor has none.
+
+    The search runs this point as trial 0, so the best gains are compared with Tables 1-3 under the same
+    scenario, seed and code."""
+    if any(f.paper is None for f in spec.factors):
+        return {}
+    return {f.name: f.paper for f in spec.factors}
+
+
 def _distributions(spec):
     import optuna
     out = {}
@@ -58,7 +68,10 @@ def _distributions(spec):
     return out
 
 
-def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=None, max_cases=None, folder=None):
+def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=None, max_cases=None, folder=None,
+         rerun=True):
+    """Run (or resume) the optuna search of ``spec``; when it completes, rerun the scenario with the best
+    gains and with the paper's (:func:`rerun_best_and_paper`, skipped with ``rerun=False``)."""
     import optuna
     from study.analysis.reproduce import git_commit
     from study.sweeps.execute import Interrupted, _SigTerm, build_summary, make_runner, mode_text
@@ -74,6 +87,9 @@ def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=N
     study = optuna.create_study(storage=storage, study_name=spec.name, direction="minimize", sampler=sampler,
                                 load_if_exists=True)
     dists = _distributions(spec)
+    paper = paper_point(spec)
+    if paper and not study.get_trials(deepcopy=False):
+        study.enqueue_trial(paper)        # trial 0: the paper's gains, same scenario, seed and code as the search
     commit = git_commit()
     recs = store.records()
 
@@ -163,6 +179,8 @@ def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=N
                                 n_points=n_target)
         summary["completed"] = failure is None and n_finished() >= n_target
         store.write_summary(summary)
+    if summary["completed"] and spec.scenario and rerun:
+        rerun_best_and_paper(spec, store, command)
     return summary
 
 
@@ -179,7 +197,6 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
     res = [cost_and_violations(spec_obj, spec_con, r.to_dict()) for _, r in ok.iterrows()]
     ok["cost"] = [c for c, _ in res]
     ok["feasible"] = [all(v == 0 for v in vv) and math.isfinite(c) for c, vv in res]
-    names = [f["name"] for f in summary["factors"]]
     feas = ok[ok.feasible]
     fig = Figure(figsize=(6.4, 4.0))
     ax = fig.add_subplot()
@@ -200,6 +217,20 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
         return
     best = feas.sort_values("cost").iloc[0]
     rows.append(("cost", "(all)", "best", float(best.cost)))
+    names = [f["name"] for f in summary["factors"]]
+    at_paper = ok[np.logical_and.reduce([np.isclose(ok[f["name"]].astype(float), float(f["paper"]))
+                                         for f in summary["factors"] if f.get("paper") is not None])] \
+        if all(f.get("paper") is not None for f in summary["factors"]) else ok.iloc[0:0]
+    if not at_paper.empty:
+        ref = at_paper.iloc[0]
+        rows.append(("cost", "(all)", "paper", float(ref.cost)))
+        for m in summary["metrics"]:
+            rows.append((m, "(paper gains)", "value", float(ref[m])))
+        notes.append(f"The paper's gains (trial {int(ref['index'])}) cost {ref.cost:.4g}"
+                     + (" and meet the constraints" if ref.feasible else " and break a constraint")
+                     + f"; the best feasible trial costs {best.cost:.4g} ("
+                     + ", ".join(f"{m} {ref[m]:.3g} -> {best[m]:.3g}" for m in summary["metrics"]) + ").")
+    _best_vs_paper_figure(store, figs, out, notes)
     for f in summary["factors"]:
         rows.append(("gain", f["name"], "best", float(best[f["name"]])))
         if f.get("paper") is not None:
@@ -208,3 +239,98 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
         rows.append((m, "(best trial)", "value", float(best[m])))
     notes.append(f"Best feasible trial {int(best['index'])} of {len(ok)} (cost {best.cost:.4g}): "
                  + ", ".join(f"{f['name']} = {best[f['name']]:.3g} (paper {f.get('paper')})" for f in summary["factors"]) + ".")
+
+
+# ------------------------------------------------------------------ the paper scenario, best gains beside the paper's
+RERUN_DIR = "best_vs_paper"
+
+
+def _best_and_paper_cases(spec, store):
+    """(best feasible case, paper-gains case) of a finished search, from the stored records (None if absent)."""
+    recs = [r for r in store.records(reload=True).values() if r.get("status") == "done"]
+    d = spec.design
+    scored = []
+    for r in recs:
+        cost, viol = cost_and_violations(d.objective, d.constraints, r.get("metrics") or {})
+        scored.append((cost, all(v == 0 for v in viol) and math.isfinite(cost), r))
+    feas = sorted((x for x in scored if x[1]), key=lambda x: x[0])
+    paper = paper_point(spec)
+    ref = [r for _c, _f, r in scored if paper and all(
+        math.isclose(float(r["factors"][k]), float(v)) for k, v in paper.items())]
+    return (feas[0][2] if feas else None), (ref[0] if ref else None)
+
+
+def rerun_best_and_paper(spec, store, command=None) -> dict | None:
+    """Rerun the study's scenario with the best feasible gains and with the paper's, keeping their time series.
+
+    The search stores only metrics per trial; this reruns the two cases (their stored inputs: same
+    scenario, seed, overrides) and writes ``best_vs_paper/{best,paper}_timeseries.csv`` and
+    ``best_vs_paper/summary.json`` (gains, metrics, which trials) in one atomic folder, for the
+    analysis to draw side by side. Returns that summary, or None when there is no feasible trial or no
+    paper-gains trial.
+    """
+    from study.analysis import metrics as metrics_mod
+    from study.outputs import AtomicOutputs
+    from study.sweeps.cases import scalar
+    from study.sweeps.overrides import load_parameters, load_scenario
+    from study.world.runner import run_scenario
+    best, ref = _best_and_paper_cases(spec, store)
+    if best is None or ref is None:
+        return None
+    out_summary = {"study": spec.name, "command": command, "runs": {}}
+    with AtomicOutputs(store.dir / RERUN_DIR) as out:
+        for label, rec in (("paper", ref), ("best", best)):
+            inp = rec["inputs"]
+            p = load_parameters("params", {(f, s): v for f, s, v in inp["parameter_overrides"]})
+            sc = load_scenario(inp["scenario"], dict((k, v) for k, v in inp["scenario_overrides"]))
+            print(f"  rerun of the {label} gains (trial {rec['index']}): scenario '{sc.name}'", file=sys.stderr)
+            res = run_scenario(sc, parameters=p, duration=inp["duration"], progress=True)
+            if res.failure:
+                raise RuntimeError(f"rerun of the {label} gains failed: {res.failure}")
+            res.timeseries.to_csv(out.path / f"{label}_timeseries.csv", index=False)
+            m = metrics_mod.compute(res.timeseries, sc, res.parameters, res.network_log)
+            out_summary["runs"][label] = {"trial": rec["index"], "case_id": rec["case_id"], "gains": rec["factors"],
+                                          "metrics": {k: scalar(m, k) for k in spec.metrics},
+                                          "scenario": sc.name, "obstacles": [[*o.centre, o.radius] for o in sc.obstacles]}
+        out.commit(out_summary)
+    return out_summary
+
+
+def _best_vs_paper_figure(store, figs, out, notes) -> None:
+    """Top view of the vehicles' and the object's paths with the paper's gains and with the best ones."""
+    import json
+    folder = store.dir / RERUN_DIR
+    if not (folder / "summary.json").is_file():
+        notes.append(f"No rerun of the best and the paper's gains stored ({RERUN_DIR}/): it is made when the "
+                     "search completes (python -m study sweep tuning).")
+        return
+    info = json.loads((folder / "summary.json").read_text())
+    runs = info.get("runs") or info.get("info", {}).get("runs") or {}
+    fig = Figure(figsize=(7.0, 4.2))
+    ax = fig.add_subplot()
+    styles = {"paper": ("0.45", "--"), "best": ("C3", "-")}
+    for label in ("paper", "best"):
+        path = folder / f"{label}_timeseries.csv"
+        if label not in runs or not path.is_file():
+            continue
+        df = pd.read_csv(path)
+        colour, ls = styles[label]
+        n = sum(1 for c in df.columns if c.endswith("_x") and c[1:-2].isdigit() and c.startswith("v"))
+        for i in range(1, n + 1):
+            ax.plot(df[f"v{i}_x"], df[f"v{i}_y"], ls, color=colour, lw=0.8,
+                    label=f"{label} gains (trial {runs[label]['trial']}): vehicles" if i == 1 else None)
+        ax.plot(df["obj_x"], df["obj_y"], ls, color=colour, lw=2.0, label=f"{label} gains: object")
+    obstacles = next(iter(runs.values())).get("obstacles", [])
+    import matplotlib.patches as mpatches
+    for x, y, _z, r in obstacles:
+        ax.add_patch(mpatches.Circle((x, y), r, color="0.8", zorder=0))
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (north) [m]")
+    ax.set_ylabel("y (east) [m]")
+    ax.set_title("Paper scenario: best gains found beside Tables 1-3")
+    ax.legend(fontsize=7, loc="best")
+    fig.tight_layout()
+    from study.sweeps.analyze import _save
+    _save(fig, out, "tuning_best_vs_paper", figs,
+          "Top view of the paper scenario run with the paper's gains (grey, dashed) and with the best feasible "
+          "gains of the search (red); thin lines: the vehicles, thick: the object; grey discs: the obstacles.")
