@@ -164,6 +164,18 @@ values = [-1.0, 10.0]
 ''')
     with pytest.raises(StudyError, match=r"factors\[0\].*k_O.*out of range"):
         load_study(bad)
+    # a shared factor is the other study's block as written there; a wrong reference names the entry
+    head = 'question = "q"\nscenario = "paper"\nmetrics = ["min_hull_obstacle_clearance"]\nexpected_wall_time_s = 10\n' \
+           '[design]\nkind = "lhs"\nn = 4\n[[factors]]\n'
+    shared = load_study(write_study(tmp_path, "shared", head + 'from = "gains"\nname = "k_O"\n'))
+    own = {f.name: f for f in load_study("gains").factors}["k_O"]
+    assert shared.factors[0] == own, "a shared factor must be the block of the study it names"
+    for body, needle in [('from = "gain"\nname = "k_O"\n', "is not a study"),
+                         ('from = "gains"\nname = "k_Q"\n', "has no factor 'k_Q'"),
+                         ('from = "gains"\nname = "k_O"\nlow = 1.0\n', "exactly the keys")]:
+        with pytest.raises(StudyError, match=r"factors\[0\]") as err:
+            load_study(write_study(tmp_path, "shared", head + body))
+        assert needle in str(err.value), err.value
     from study.cli import main
     assert main(["sweep", str(bad), "--no-progress"]) == 2
 

@@ -24,6 +24,10 @@ Schema (every key is checked; an unknown key at any depth is an error)::
     # optuna only: objective = {"final_distance_to_gd" = 1.0, "control_effort" = 0.01} (weights, minimised)
     #              constraints = [{metric = "...", min = 0.5}, {metric = "...", max = 0.05}]
 
+    [[factors]]                                   # a factor another study defines: its block, as written there
+    from = "gains"                                # (only these two keys)
+    name = "R"
+
     [[factors]]
     name = "k_O"                                  # column name in the results
     target = "table3_vehicle_environment.csv:k_O" # a table row "file.csv:symbol", "scenario:dotted.key"
@@ -243,6 +247,32 @@ def _design(d, file, n_factors) -> Design:
     return Design(kind, n, levels, seed, objective, constraints)
 
 
+def _shared_factor(i: int, d, file) -> dict:
+    """A factor written ``{from = "STUDY", name = "NAME"}`` is the block of factor NAME of study STUDY
+    (``params/studies/STUDY.toml``), copied as written there: one definition of a factor's range, unit and
+    paper value for studies that share it (e.g. the Sobol stage of a Morris screening)."""
+    if not isinstance(d, dict) or "from" not in d:
+        return d
+    where = f"{file}: 'factors[{i}]'"
+    if set(d) != {"from", "name"}:
+        raise StudyError(f"{where}: a shared factor has exactly the keys 'from' (a study name) and 'name', "
+                         f"got {sorted(d)}")
+    src = study_path(str(d["from"])) if isinstance(d["from"], str) else None
+    if src is None or not src.is_file():
+        raise StudyError(f"{where}: 'from' = {d['from']!r} is not a study; available: {available_studies()}")
+    try:
+        other = tomllib.loads(src.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise StudyError(f"{where}: study {src} is not valid TOML ({exc})") from None
+    blocks = [f for f in other.get("factors", []) if isinstance(f, dict) and f.get("name") == d["name"]]
+    names = [f.get("name") for f in other.get("factors", []) if isinstance(f, dict)]
+    if not blocks:
+        raise StudyError(f"{where}: study {d['from']!r} has no factor {d['name']!r}; its factors: {names}")
+    if "from" in blocks[0]:
+        raise StudyError(f"{where}: factor {d['name']!r} of {d['from']!r} is itself shared; name its own study")
+    return dict(blocks[0])
+
+
 def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     """Load and validate a study by name (``params/studies/<name>.toml``) or path; raises :class:`StudyError`."""
     path = Path(name_or_path)
@@ -288,6 +318,7 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     raw_factors = doc.get("factors")
     if not isinstance(raw_factors, list) or not raw_factors:
         raise StudyError(f"{path}: at least one [[factors]] table is required")
+    raw_factors = [_shared_factor(i, f, path) for i, f in enumerate(raw_factors)]
     factors = tuple(_factor(i, f, path) for i, f in enumerate(raw_factors))
     names = [f.name for f in factors]
     if len(set(names)) != len(names):
