@@ -16,6 +16,8 @@ import operator
 from dataclasses import dataclass
 from typing import Callable
 
+from study.analysis import tolerances as tol
+
 __all__ = ["Claim", "ClaimRow", "CLAIMS", "evaluate"]
 
 _COMPARE: dict[str, Callable[[float, float], bool]] = {
@@ -68,11 +70,11 @@ def _final_sphere(m, p):
 def _formation(m, p):
     dev = _v(m, "max_inter_vehicle_distance_deviation")
     d0 = _v(m, "initial_inter_vehicle_distance")
-    return [("max over pairs of max_inter_vehicle_distance_deviation", max(dev.values()), 0.03 * min(d0.values()))]
+    return [("max over pairs of max_inter_vehicle_distance_deviation", max(dev.values()), tol.FORMATION_DEVIATION_FRACTION * min(d0.values()))]
 
 
 def _collision_force(m, p):
-    return [("max_collisions_force", _v(m, "max_collisions_force"), 0.01 * _v(m, "vehicle1_mean_force")["swarm"])]
+    return [("max_collisions_force", _v(m, "max_collisions_force"), tol.COLLISION_FORCE_FRACTION * _v(m, "vehicle1_mean_force")["swarm"])]
 
 
 def _ws_force(m, p):
@@ -90,7 +92,7 @@ def _swarm_largest(m, p):
 
 
 def _polygon_cv(m, p):
-    return [("polygon_force_cv", _v(m, "polygon_force_cv"), 0.10)]
+    return [("polygon_force_cv", _v(m, "polygon_force_cv"), tol.POLYGON_FORCE_CV_MAX)]
 
 
 def _per_obstacle(key, label, reduce, threshold):
@@ -103,15 +105,15 @@ def _per_obstacle(key, label, reduce, threshold):
 
 
 def _acceleration(m, p):
-    return [("max_vehicle_acceleration", _v(m, "max_vehicle_acceleration"), 0.1)]
+    return [("max_vehicle_acceleration", _v(m, "max_vehicle_acceleration"), tol.MAX_ACCELERATION)]
 
 
 def _tilt(m, p):
-    return [("max_roll_pitch", _v(m, "max_roll_pitch"), 0.1)]
+    return [("max_roll_pitch", _v(m, "max_roll_pitch"), tol.MAX_TILT)]
 
 
 def _grasp(m, p):
-    return [("max_grasp_violation", _v(m, "max_grasp_violation"), 1e-8)]
+    return [("max_grasp_violation", _v(m, "max_grasp_violation"), tol.MAX_GRASP_VIOLATION)]
 
 
 def _neighbour_error(m, p):
@@ -119,12 +121,12 @@ def _neighbour_error(m, p):
     # [channel] the magnetometer is compensated with a calibration estimate (residual hard/soft iron),
     # so the heading error is of the datasheet's 1 deg RMS (3 deg at most): about 0.09 m typical and
     # 0.26 m at most over the 5 m neighbour distances
-    return [("estimation_error neighbour_vectors rms", e["rms"], 0.15),
-            ("estimation_error neighbour_vectors max", e["max"], 0.3)]
+    return [("estimation_error neighbour_vectors rms", e["rms"], tol.NEIGHBOUR_RMS_MAX),
+            ("estimation_error neighbour_vectors max", e["max"], tol.NEIGHBOUR_MAX_MAX)]
 
 
 def _world_error(m, p):
-    return [("estimation_error world_position rms", _v(m, "estimation_error")["world_position"]["rms"], 0.3)]
+    return [("estimation_error world_position rms", _v(m, "estimation_error")["world_position"]["rms"], tol.WORLD_POSITION_RMS_MAX)]
 
 
 #: The claims, in the order of sec. 4.1 and of ``tests/test_paper.py``.
@@ -148,7 +150,7 @@ CLAIMS: tuple[Claim, ...] = (
           "allows for their centimetre-level changes", _polygon_cv),
     Claim("obstacle_bend", "Each obstacle bends the object's path measurably.", ">", "m",
           "well above the centimetre-level position noise of the object on a straight run",
-          _per_obstacle("max_lateral_deviation_near_obstacle", "max_lateral_deviation_near_obstacle", float, 0.3)),
+          _per_obstacle("max_lateral_deviation_near_obstacle", "max_lateral_deviation_near_obstacle", float, tol.LATERAL_DEVIATION_MIN)),
     Claim("obstacle_vehicles", "The vehicles avoid each obstacle: their hulls never touch it.", ">", "m",
           "the hull's bounding sphere must stay clear of the sphere",
           _per_obstacle("min_hull_obstacle_clearance", "min over vehicles of min_hull_obstacle_clearance", min, 0.0)),

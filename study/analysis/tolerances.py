@@ -1,5 +1,7 @@
 """Tolerances of the paper's claims (sec. 4.1) and of the step-size check, defined once.
 
+:mod:`study.analysis.claims` (which ``tests/test_paper.py`` and the report use) takes its limits from here.
+
 ``tests/test_paper.py`` judges the reproduced run with the claim limits below; the step-size check
 (``python -m study stepcheck``) judges whether halving the solver step changes a metric by more than
 its agreement tolerance. Every agreement tolerance is a tenth of the claim limit that judges the same
@@ -23,9 +25,11 @@ MAX_ACCELERATION = 0.1
 MAX_TILT = 0.1
 #: Rigid grasps: largest weld violation [m or rad].
 MAX_GRASP_VIOLATION = 1e-8
-#: Estimation accuracy [m]: neighbour vectors (rms, max) and world position (rms).
-NEIGHBOUR_RMS_MAX = 0.02
-NEIGHBOUR_MAX_MAX = 0.2
+#: Estimation accuracy [m]: neighbour vectors (rms, max) and world position (rms). The magnetometer is
+#: compensated with a calibration estimate (residual hard and soft iron), so the heading error is of the
+#: datasheet's 1 deg RMS (3 deg at most): about 0.09 m typical and 0.26 m at most over 5 m neighbour vectors.
+NEIGHBOUR_RMS_MAX = 0.15
+NEIGHBOUR_MAX_MAX = 0.3
 WORLD_POSITION_RMS_MAX = 0.3
 
 # -- agreement between two runs of one scenario at different solver steps ------------------------
