@@ -269,3 +269,42 @@ paper = 1.0
     assert ind[("cost", "(all)", "paper")] == pytest.approx(2.0, abs=1e-12), \
         "trial 0 runs the factors' paper values (x = 1: f = 2 x = 2)"
     assert len(stored) <= 32
+
+
+def test_limit_finds_the_level_where_a_metric_crosses_its_bound(tmp_path, studies_dir):
+    """[limit] of a grid: toy clearance = 1.4 - 0.5 a - 0.3 layer (+ 0.006 noise at seed 0) with b at its
+    paper value 0.5 falls below 0.5 from a = 2.0 without the layer and from a = 1.5 with it (a > 1.8 - 0.6 layer)."""
+    spec = load_study(write_study(tmp_path, "limits", '''question = "where does the toy clearance drop below 0.5?"
+function = "study.sweeps.testfunctions:toy"
+metrics = ["clearance", "effort"]
+expected_wall_time_s = 30
+[design]
+kind = "grid"
+[limit]
+metric = "clearance"
+below = 0.5
+along = "a"
+[[factors]]
+name = "a"
+target = "arg:a"
+values = [0.0, 0.5, 1.0, 1.5, 2.0]
+[[factors]]
+name = "b"
+target = "arg:b"
+values = [0.5, 1.0]
+paper = 0.5
+[[factors]]
+name = "layer"
+target = "arg:layer"
+values = [false, true]
+'''))
+    assert sweep(spec, workers=1, progress=False)["completed"]
+    res = analyze("limits")
+    ind = res["indices"].set_index(["metric", "factor", "statistic"]).value
+    assert ind[("clearance", "a limit (layer = False)", "first_below")] == 2.0, ind.filter(like="limit")
+    assert ind[("clearance", "a limit (layer = True)", "first_below")] == 1.5, ind.filter(like="limit")
+    assert any(f["stem"] == "limit_clearance" for f in res["figures"])
+    assert "b = 0.5" in (res["folder"] / "findings.md").read_text(), "the finding names the factor held at its paper value"
+    with pytest.raises(StudyError, match="limit.along"):
+        load_study(write_study(tmp_path, "limits", (tmp_path / "limits.toml").read_text().split("\n", 1)[1]
+                               .replace('along = "a"', 'along = "c"')))

@@ -170,6 +170,58 @@ def _fmt(v):
     return str(v)
 
 
+def limit(df, summary, rows, figs, out, notes):
+    """Where ``limit.metric`` falls below ``limit.below`` along factor ``limit.along``.
+
+    Every other numeric factor is held at its paper value (rows at another level are left out); a factor
+    without a numeric paper value among its levels (a switch such as the Object-Environment layer) gives
+    one answer and one line per value. The answer is the lowest tested level of ``along`` whose mean over
+    seeds is below the bound, or none within the tested levels.
+    """
+    spec = summary["limit"]
+    metric, bound, along = spec["metric"], float(spec["below"]), spec["along"]
+    ok = df[df.status == "done"].copy()
+    held, groups = [], []
+    for f in summary["factors"]:
+        if f["name"] == along:
+            continue
+        pv = f.get("paper")
+        col = ok[f["name"]]
+        if isinstance(pv, (int, float)) and not isinstance(pv, bool) and pd.api.types.is_numeric_dtype(col) \
+                and np.isclose(col.astype(float), float(pv)).any():
+            ok = ok[np.isclose(ok[f["name"]].astype(float), float(pv))]
+            held.append(f"{f['name']} = {_fmt(pv)}")
+        elif col.nunique() > 1:
+            groups.append(f["name"])
+    unit = next((f.get("unit") for f in summary["factors"] if f["name"] == along), "") or ""
+    fig = Figure(figsize=(6.0, 4.0))
+    ax = fig.add_subplot()
+    parts = []
+    for key, sub in (ok.groupby(groups) if groups else [((), ok)]):
+        key = key if isinstance(key, tuple) else (key,)
+        label = ", ".join(f"{g} = {v}" for g, v in zip(groups, key)) or "all cases"
+        g = sub.groupby(along)[metric].mean().sort_index()
+        if g.empty:
+            continue
+        below = [lvl for lvl, v in g.items() if v < bound]
+        first = float(below[0]) if below else float("nan")
+        rows.append((metric, f"{along} limit ({label})", "first_below", first))
+        parts.append(f"from {along} = {_fmt(first)} {unit}".rstrip() + f" ({label})" if below else
+                     f"at no tested {along} up to {_fmt(float(g.index.max()))} {unit}".rstrip() + f" ({label})")
+        ax.plot(g.index.astype(float), g.to_numpy(), "o-", label=label)
+    ax.axhline(bound, color="C3", ls="--", lw=1, label=f"bound {bound:g}")
+    ax.set_xlabel(f"{along} [{unit}]" if unit else along)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{metric} along {along}" + (f" ({', '.join(held)})" if held else ""), fontsize=9)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, out, f"limit_{_stem(metric)}", figs,
+          f"{metric} (mean over seeds) against {along}" + (f" with {', '.join(held)} (the paper's values)" if held else "")
+          + f"; dashed: the bound {bound:g}.")
+    notes.append(f"With {', '.join(held) if held else 'every factor as tested'}: {metric} falls below {bound:g} "
+                 + "; ".join(parts) + ".")
+
+
 def oat(df, summary, rows, figs, out, notes):
     factors = summary["factors"]
     names = [f["name"] for f in factors]
@@ -435,6 +487,8 @@ def analyze(name: str, folder: Path | None = None) -> dict:
         elif kind == "optuna":
             from study.sweeps.tuning import analyze_tuning
             analyze_tuning(df, summary, rows, figs, tmp, notes, store)
+        if summary.get("limit"):
+            limit(df, summary, rows, figs, tmp, notes)
         if len(summary.get("seeds") or []) > 1:
             seeds(df, summary, rows, figs, tmp, notes)
         ind = pd.DataFrame(rows, columns=["metric", "factor", "statistic", "value"])

@@ -193,6 +193,7 @@ def build_summary(spec, planned, store, wall, command, digests, failure=None, ex
         "scenario": spec.scenario or spec.function, "duration": spec.duration,
         "factors": [{k: v for k, v in f.as_dict().items()} for f in spec.factors],
         "metrics": list(spec.metrics), "seeds": list(spec.seeds or []), "fixed": dict(spec.fixed),
+        "limit": spec.limit,
         "n_cases": len(planned), "n_done": n_done, "n_failed": n_failed,
         "completed": failure is None and n_done + n_failed == len(planned),
         "failure": failure, "expected_wall_time_s": spec.expected_wall_time_s,

@@ -24,6 +24,11 @@ Schema (every key is checked; an unknown key at any depth is an error)::
     # optuna only: objective = {"final_distance_to_gd" = 1.0, "control_effort" = 0.01} (weights, minimised)
     #              constraints = [{metric = "...", min = 0.5}, {metric = "...", max = 0.05}]
 
+    [limit]                         # optional: from which level of factor 'along' does 'metric' fall below
+    metric = "min_hull_obstacle_clearance"  # 'below'? (the other numeric factors at their paper values)
+    below = 0.5
+    along = "speed"
+
     [[factors]]                                   # a factor another study defines: its block, as written there
     from = "gains"                                # (only these two keys)
     name = "R"
@@ -122,6 +127,7 @@ class StudySpec:
     factors: tuple
     path: Path
     fixed: dict = field(default_factory=dict)
+    limit: dict | None = None       # {"metric", "below", "along"}: where a metric crosses a bound (analysis)
     raw: dict = field(repr=False, default_factory=dict)
 
     def problem(self) -> dict:
@@ -247,6 +253,24 @@ def _design(d, file, n_factors) -> Design:
     return Design(kind, n, levels, seed, objective, constraints)
 
 
+def _limit(d, file, metrics, factors) -> dict | None:
+    """``[limit]``: the level of factor ``along`` from which ``metric`` falls below ``below`` (the analysis
+    reports it with every other numeric factor at its paper value, one answer per value of the others)."""
+    if d is None:
+        return None
+    if not isinstance(d, dict):
+        raise StudyError(f"{file}: '[limit]' must be a table (metric, below, along), got {d!r}")
+    _unknown(d, ("metric", "below", "along"), file, "limit.")
+    if d.get("metric") not in metrics:
+        raise StudyError(f"{file}: 'limit.metric' must be one of 'metrics' {list(metrics)}, got {d.get('metric')!r}")
+    if not _is_num(d.get("below")):
+        raise StudyError(f"{file}: 'limit.below' must be a number, got {d.get('below')!r}")
+    along = {f.name: f for f in factors}.get(d.get("along"))
+    if along is None or along.is_range or not all(_is_num(v) for v in along.values):
+        raise StudyError(f"{file}: 'limit.along' must name a factor with a list of numeric values, got {d.get('along')!r}")
+    return {"metric": d["metric"], "below": float(d["below"]), "along": along.name}
+
+
 def _shared_factor(i: int, d, file) -> dict:
     """A factor written ``{from = "STUDY", name = "NAME"}`` is the block of factor NAME of study STUDY
     (``params/studies/STUDY.toml``), copied as written there: one definition of a factor's range, unit and
@@ -285,7 +309,7 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"{path}: not valid TOML ({exc})") from None
     _unknown(doc, ("name", "question", "scenario", "function", "duration", "metrics", "seeds",
-                   "expected_wall_time_s", "wall_time_note", "design", "factors", "fixed"), path, "")
+                   "expected_wall_time_s", "wall_time_note", "design", "factors", "fixed", "limit"), path, "")
     if doc.get("name") != path.stem:
         raise StudyError(f"{path}: 'name' must equal the file name {path.stem!r}, got {doc.get('name')!r}")
     question = doc.get("question")
@@ -340,9 +364,10 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
         missing = [m for m in need if m not in metrics]
         if missing:
             raise StudyError(f"{path}: 'metrics' must list the objective and constraint metrics {missing}")
+    limit = _limit(doc.get("limit"), path, metrics, factors)
     spec = StudySpec(path.stem, question.strip(), scenario, function, float(duration) if duration else None,
                      tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path,
-                     fixed=dict(fixed), raw=doc)
+                     fixed=dict(fixed), limit=limit, raw=doc)
     if check_targets:
         from study.sweeps.cases import check_spec
         check_spec(spec)
