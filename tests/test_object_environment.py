@@ -68,34 +68,30 @@ def _clearance(result, params):
 def test_layer_lifts_the_object_clear_of_the_boulder_and_the_claims_hold():
     """The boulder lies below the object. The default echosounder is a horizontal scanning head, which cannot
     see below the vehicle; the scenario file sets the field-of-view echosounder itself (its
-    ``[parameters."sensors.csv"]`` row), as an I-AUV working over the seabed carries a downward-looking sonar."""
+    ``[parameters."sensors.csv"]`` row), as an I-AUV working over the seabed carries a downward-looking sonar.
+
+    With the layer the whole scenario runs and the paper's claims that apply to it hold (those of
+    tests/test_paper.py, through study.analysis.claims); without it the run stops once the object has passed
+    the boulder (its closest approach, at about t = 150 s measured)."""
+    from study.analysis import claims
     from study.world.runner import scenario_parameters
     sc = load_scenario("boulder")
     params = scenario_parameters(sc)
     assert params.sensors.echo_scan_period == 0.0, "the boulder scenario's own sensor row was not applied"
     with_layer = run_scenario(sc, parameters=params)
-    without = run_scenario(dataclasses.replace(sc, object_environment=False), parameters=params)
+    without = run_scenario(dataclasses.replace(sc, object_environment=False), parameters=params, duration=180.0)
     assert with_layer.failure is None and without.failure is None, (with_layer.failure, without.failure)
     c_off, c_on = _clearance(without, params), _clearance(with_layer, params)
     assert c_off < 0.5, f"without the layer the object clears the boulder by {c_off:.3f} m: the scenario tests nothing"
     assert c_on > 1.0, f"with the layer the object clears the boulder by only {c_on:.3f} m (without: {c_off:.3f} m)"
-    m = metrics_mod.compute(with_layer.timeseries, sc, params)
-    df = with_layer.timeseries
-    d0 = [np.linalg.norm(metrics_mod.positions(df, i)[0] - metrics_mod.positions(df, j)[0])
-          for i in range(1, 5) for j in range(i + 1, 5)]
-    dev = m["max_inter_vehicle_distance_deviation"]["value"]
-    # the paper's claims as in tests/test_paper.py: formation kept, collision force nearly zero,
-    # workspace and arm-collision forces zero, vehicles avoid the obstacle, grasps hold, smooth motion
-    assert max(dev.values()) < 0.03 * min(d0), f"formation deviations {dev} m"
-    assert m["max_collisions_force"]["value"] <= 0.01 * m["vehicle1_mean_force"]["value"]["swarm"], \
-        "collision force not nearly zero"
-    assert m["max_ws_force"]["value"] == 0.0 and m["max_racoll_force"]["value"] == 0.0, "workspace / arm-collision force acted"
-    assert min(m["min_hull_obstacle_clearance"]["value"]["obstacle1"]) > 0.0, "a hull touched the boulder"
-    assert m["max_grasp_violation"]["value"] < 1e-8, "grasp drifted"
-    assert m["max_roll_pitch"]["value"] < 0.1, f"roll/pitch {m['max_roll_pitch']['value']:.3f} rad: not smooth"
-    # Known gap (issue [fidelity] left open): the lift over the boulder reaches 0.114 m/s^2 (measured), above the
-    # paper scenario's 0.1 m/s^2 smoothness limit of study/claims.py. Asserted here: no jerk beyond twice that limit.
-    acc = m["max_vehicle_acceleration"]["value"]
-    assert acc < 0.2, f"vehicle acceleration {acc:.3f} m/s^2 over the boulder: a jerk (limit 2 x the paper claim's 0.1)"
-    # not checked here: the arrival claim (every vehicle inside R of the final G_d). In 130 s the swarm does not
-    # settle (measured: 5.5-5.7 m from G_d at the end); the paper scenario's 110 s of settling checks it.
+    m = metrics_mod.compute(with_layer.timeseries, sc, with_layer.parameters, with_layer.network_log)
+    # every claim of sec. 4.1 but the bend of the path beside each obstacle (the boulder lies under the path,
+    # so the swarm is meant to pass over it, not round it)
+    groups = {"final_sphere", "formation", "collision_force", "workspace_force", "arm_collision_force",
+              "swarm_largest", "polygon_constant", "obstacle_vehicles", "obstacle_object", "smooth_acceleration",
+              "smooth_attitude", "grasps_hold", "neighbour_estimation", "world_estimation"}
+    rows = [r for r in claims.evaluate(m, with_layer.parameters) if r.group in groups]
+    assert {r.group for r in rows} == groups, f"claims not all evaluated: {groups - {r.group for r in rows}}"
+    failed = [f"{r.claim} {r.metric} = {r.value!r} {r.unit}, required {r.comparison} {r.threshold!r}"
+              for r in rows if r.passed is not True]
+    assert not failed, f"with the Object-Environment layer over the boulder: {failed}"

@@ -996,7 +996,7 @@ class Parameters:
         ``control.csv`` (sec. 3.2 controllers, Delta t).
     trim : mbs_models.trim.TrimParameters
         ``trim.csv`` (where the working-pose trim foam and lead sit).
-    object_environment : study.vehicle.potentials.ObjectEnvironmentParameters
+    object_environment : study.parameters.object_environment.ObjectEnvironmentParameters
         ``object_environment.csv`` (gains of the optional sec. 2.1.4 layer).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
@@ -1531,7 +1531,7 @@ _EXTRA_TABLES = (
     ("network", "study.parameters.network", "NetworkParameters"),
     ("control", "study.parameters.control", "ControlParameters"),
     ("trim", "mbs_models.trim", "TrimParameters"),
-    ("object_environment", "study.vehicle.potentials", "ObjectEnvironmentParameters"),
+    ("object_environment", "study.parameters.object_environment", "ObjectEnvironmentParameters"),
 )
 
 

@@ -60,6 +60,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from study.parameters.object_environment import ObjectEnvironmentParameters  # noqa: F401 (public name kept)
+
 __all__ = [
     "D_MIN",
     "FIGURE_CURVES",
@@ -617,34 +619,6 @@ def object_environment_force(env: ObjectEnvironmentInput, d_oe, k_oe, *,
 # ----------------------------------------------------------------------------
 # gains and results
 # ----------------------------------------------------------------------------
-#: Table of the Object-Environment layer's gains (read by :func:`study.load_parameters`).
-TABLE_FILE = "object_environment.csv"
-
-#: Schema of :data:`TABLE_FILE`: symbol -> (unit, rule).
-SCHEMA: dict[str, tuple[str, str]] = {"d_OE": ("m", "pos"), "k_OE": ("N m^2", "pos")}
-
-
-@dataclass(frozen=True)
-class ObjectEnvironmentParameters:
-    """Gains of the optional Object-Environment layer (``params/object_environment.csv``).
-
-    Attributes
-    ----------
-    d_OE : float
-        Clearance from which the force vanishes, m.
-    k_OE : float
-        Slope of the repulsion, N m^2 (per vehicle).
-    """
-
-    d_OE: float
-    k_OE: float
-
-    @classmethod
-    def from_values(cls, values: Mapping[str, float]) -> "ObjectEnvironmentParameters":
-        """Build from symbol -> value (``study.parameters.read_symbol_table`` output)."""
-        return cls(d_OE=float(values["d_OE"]), k_OE=float(values["k_OE"]))
-
-
 @dataclass(frozen=True)
 class PotentialGains:
     """Bounds and slopes of all characteristic functions (Tables 1-3).
