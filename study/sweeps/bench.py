@@ -8,7 +8,6 @@ with it, since this 2-core machine is shared.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import tempfile
 import time
@@ -16,11 +15,13 @@ from dataclasses import replace
 from pathlib import Path
 
 from study import paths
+from study.outputs import command_line, write_json_atomic
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m study.sweeps.bench", description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", type=int, default=4, help="cases per run (default 4)")
+    ap.add_argument("--cases", type=int, default=8, help="cases per run (default 8: with fewer, the one-off start of "
+                                                         "each worker process weighs on a 2-worker run)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds per case (default: smoke's)")
     args = ap.parse_args(argv)
     from study.sweeps.execute import sweep
@@ -43,9 +44,12 @@ def main(argv=None) -> int:
     r = out["runs"]["2"]["cases_per_hour"] / out["runs"]["1"]["cases_per_hour"]
     out["speedup_2_vs_1"] = r
     print(f"throughput 2 workers / 1 worker = {r:.2f} (target >= 1.8)")
+    out["completed"] = True
+    out["command"] = command_line()
     dest = paths.REPORTS_DIR / "bench" / "sweeps.json"
     dest.parent.mkdir(parents=True, exist_ok=True)
-    dest.write_text(json.dumps(out, indent=2) + "\n")
+    write_json_atomic(dest, out)
+    print(f"  written {dest}")
     return 0
 
 
