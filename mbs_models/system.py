@@ -585,17 +585,19 @@ def build_single_body(parameters, kind: str = "object", volume: float | None = N
     return sb
 
 
-def grasp_configurations(parameters, n_vehicles: int = 4, T_world_object=None) -> list:
-    """Initial configuration (:class:`mbs_models.arm.GraspSolution`) of the first ``n_vehicles`` grasps."""
+def grasp_configurations(parameters, n_vehicles: int | None = 4, T_world_object=None) -> list:
+    """Initial configuration (:class:`mbs_models.arm.GraspSolution`) of each vehicle of the layout of
+    ``n_vehicles`` (the same grasp rows as :func:`grasp_frames`, so vehicle k starts at the grasp it
+    is welded to); ``n_vehicles=None``: one per grasp row of the table."""
     p = parameters
-    frames = grasp_frames(p)
+    frames = grasp_frames(p, n_vehicles)
     dh = arm_kin.DHTable.from_parameters(p)
     base_in_vehicle = homogeneous(rpy_to_rotation(p.arm_mounting.base_rpy), p.arm_mounting.base_position)
     T_wo = np.eye(4) if T_world_object is None else np.asarray(T_world_object, float)
     return [arm_kin.solve_grasp_configuration(
         T_wo @ frames[k], base_in_vehicle, dh, p.vehicle_object.WS_min, p.vehicle_object.WS_max,
         half_spaces=vehicle_half_spaces(p, T_wo, frames[k]), margin=p.initial.ws_margin)
-        for k in range(n_vehicles)]
+        for k in range(len(frames))]
 
 
 def fidelity_summary(parameters) -> list[str]:
@@ -608,7 +610,7 @@ def fidelity_summary(parameters) -> list[str]:
     p = parameters
     rho, g = p.environment.rho_w, p.environment.g
     lines = ["working-pose trim (each I-AUV in its initial grasp configuration, vehicle level; params/trim.csv):"]
-    for k, sol in enumerate(grasp_configurations(p, len(p.grasps.position))):
+    for k, sol in enumerate(grasp_configurations(p, None)):
         tr = vehicle_trim(p, sol.q)
         lines.append(
             f"  I-AUV {k + 1}: foam {1e3 * tr.foam_volume.sum():6.2f} L, lead {tr.lead_mass.sum():5.2f} kg; residual trim moment "

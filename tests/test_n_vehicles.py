@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mbs_models.system import grasp_frames
+from mbs_models import arm as arm_kin
+from mbs_models.system import grasp_configurations, grasp_frames, homogeneous, rpy_to_rotation
 from study.analysis import tolerances as tol
 from study.world.runner import columns, run_scenario
 
@@ -24,6 +25,17 @@ def test_layout_frames_start_with_the_corners_and_lie_on_the_object(params, n):
         face = int(np.flatnonzero(on_face[k])[0])
         inward = -np.sign(p[k, face]) * np.eye(3)[face]
         np.testing.assert_allclose(frames[k, :3, 2], inward, atol=1e-12, err_msg=f"grasp {k + 1} approach axis")
+
+
+def test_eight_vehicles_start_at_the_grasps_of_their_layout(params):
+    """Each vehicle's initial arm reaches the grasp row it is welded to (rows g1-g4, g7-g10 for 8 vehicles,
+    not the first eight rows of the table: that mismatch started the 8-vehicle model 2.4 m off its welds)."""
+    frames = grasp_frames(params, 8)
+    dh = arm_kin.DHTable.from_parameters(params)
+    base = homogeneous(rpy_to_rotation(params.arm_mounting.base_rpy), params.arm_mounting.base_position)
+    for k, sol in enumerate(grasp_configurations(params, 8)):
+        T_ee = sol.T_world_vehicle @ base @ arm_kin.forward_kinematics(sol.q, dh)
+        np.testing.assert_allclose(T_ee, frames[k], atol=1e-6, err_msg=f"vehicle {k + 1} end-effector vs its grasp")
 
 
 def test_time_series_columns_follow_n():

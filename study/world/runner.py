@@ -232,7 +232,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
         if progress:
             print(file=sys.stderr)
         result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
-                           bandwidth=world.network.bandwidth(t_end), failure=None,
+                           bandwidth=_bandwidth(world, t_end), failure=None,
                            simulated_time=t_end, wall_time=time.perf_counter() - wall0, world=world)
         result.failure = f"interrupted by Ctrl-C at t = {t_end:.2f} s"
         raise exits.Interrupted(result.failure, result=result)
@@ -247,13 +247,22 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     if progress:
         print(file=sys.stderr)
     result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
-                       bandwidth=world.network.bandwidth(t_end), failure=state["failure"],
+                       bandwidth=_bandwidth(world, t_end), failure=state["failure"],
                        simulated_time=t_end, wall_time=wall, world=world)
     if solver_log.strip() and result.failure is None:
         print(solver_log.rstrip(), file=sys.stderr)   # the solver's own warnings, if any
     if result.failure and raise_on_failure:
         raise SimulationDiverged(result.failure, result)
     return result
+
+
+def _bandwidth(world, t_end: float) -> dict:
+    """Acoustic load over the run; an empty window (a run stopped at t = 0) carries none."""
+    if t_end > 0:
+        return world.network.bandwidth(t_end)
+    from study.parameters.network import SURFACE
+    from study.world.channel import Bandwidth
+    return {k: Bandwidth(0.0, 0.0) for k in [*range(world.n), SURFACE]}
 
 
 def _one_line(exc: BaseException) -> str:
