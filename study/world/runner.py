@@ -7,6 +7,7 @@ speed) stops with a message naming the time and the cause and keeps the results 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -75,47 +76,69 @@ def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
     return cols
 
 
+def _row_keys(world: World) -> dict:
+    """Column names of one row, grouped as :func:`_row` fills them (built once per world)."""
+    keys = getattr(world, "_row_keys", None)
+    if keys is not None:
+        return keys
+    n, m = world.n, len(world.obstacle_radii)
+    forces = [name for name in list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["total"]]
+    keys = {"pose": [[f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
+            "obj": [f"obj_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")],
+            "forces": [[f"v{i}_f_{name}_{c}" for name in forces for c in "xyz"] for i in range(1, n + 1)],
+            "est": [[f"v{i}_est_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
+            "dobs": [[f"v{i}_dobs{k + 1}_err" for k in range(m)] for i in range(1, n + 1)]}
+    world._row_keys = keys
+    return keys
+
+
+def _norm(v) -> float:
+    """Euclidean norm of a 3-vector: ``np.linalg.norm``'s own arithmetic (sqrt of the dot product)."""
+    return math.sqrt(v.dot(v))
+
+
 def _row(world: World, t: float, truth: dict) -> dict:
+    """One time-series row (the columns of :func:`columns`) from the truth and the agents' outputs."""
     n = world.n
+    keys = _row_keys(world)
     row = {"t": t}
+    poses = truth["poses"]
     for i in range(n):
-        T = truth["poses"][i]
-        r, pch, y = rotation_to_rpy(T[:3, :3])
-        row.update({f"v{i+1}_x": T[0, 3], f"v{i+1}_y": T[1, 3], f"v{i+1}_z": T[2, 3],
-                    f"v{i+1}_roll": r, f"v{i+1}_pitch": pch, f"v{i+1}_yaw": y})
+        T = poses[i]
+        row.update(zip(keys["pose"][i], (T[0, 3], T[1, 3], T[2, 3], *rotation_to_rpy(T[:3, :3]).tolist())))
     To = truth["object"]
-    r, pch, y = rotation_to_rpy(To[:3, :3])
-    row.update({"obj_x": To[0, 3], "obj_y": To[1, 3], "obj_z": To[2, 3], "obj_roll": r, "obj_pitch": pch, "obj_yaw": y})
+    row.update(zip(keys["obj"], (To[0, 3], To[1, 3], To[2, 3], *rotation_to_rpy(To[:3, :3]).tolist())))
     gd = world.scenario.trajectory(t)
     row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
+    mbs = world.model.mbs
+    scanning = getattr(world, "scanning", False)
+    n_obs = len(world.obstacle_radii)
     for i, out in enumerate(world.outputs):
-        for name, vec in out.forces.as_dict().items():
-            if name == "object_environment":
-                continue
-            for c, v in zip("xyz", vec):
-                row[f"v{i+1}_f_{name}_{c}"] = v
-        for c, v in zip("xyz", out.position_est):
-            row[f"v{i+1}_est_{c}"] = v
-        for c, v in zip(("roll", "pitch", "yaw"), rotation_to_rpy(out.R_est)):
-            row[f"v{i+1}_est_{c}"] = v
-        p_i = truth["poses"][i][:3, 3]
-        errs = [np.linalg.norm(d - (p_i - truth["poses"][j][:3, 3])) for j, d in out.d_neighbours.items()]
-        row[f"v{i+1}_dnb_err"] = max(errs) if errs else np.nan
-        row[f"v{i+1}_dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
-        row[f"v{i+1}_dee_err"] = float(np.linalg.norm(out.d_ee - (p_i - truth["ee"][i][:3, 3])))
-        ideal = world.ideal_distances(truth, i, t)
-        for k in range(len(world.obstacle_radii)):
-            if getattr(world, "scanning", False):
-                # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
-                errs_k = np.linalg.norm(out.d_obstacles - ideal.d_obstacles[k], axis=1)
-                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.nanmin(errs_k)) if np.any(np.isfinite(errs_k)) else np.nan
-            else:
-                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.linalg.norm(out.d_obstacles[k] - ideal.d_obstacles[k]))
-        row[f"v{i+1}_saturated"] = float(out.saturated)
-        row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
+        f = out.forces
+        stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f.obstacles.ravel(), f.total])
+        row.update(zip(keys["forces"][i], stacked.tolist()))
+        row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
+        v = f"v{i+1}_"
+        p_i = poses[i][:3, 3]
+        errs = [float(np.linalg.norm(d - (p_i - poses[j][:3, 3]))) for j, d in out.d_neighbours.items()]
+        row[v + "dnb_err"] = max(errs) if errs else np.nan
+        row[v + "dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
+        row[v + "dee_err"] = _norm(out.d_ee - (p_i - truth["ee"][i][:3, 3]))
+        if n_obs:
+            ideal = world.ideal_obstacle_vectors(p_i)
+            dobs = keys["dobs"][i]
+            for k in range(n_obs):
+                if scanning:
+                    # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
+                    errs_k = np.linalg.norm(out.d_obstacles - ideal[k], axis=1)
+                    row[dobs[k]] = float(np.nanmin(errs_k)) if np.any(np.isfinite(errs_k)) else np.nan
+                else:
+                    row[dobs[k]] = float(np.linalg.norm(out.d_obstacles[k] - ideal[k]))
+        row[v + "saturated"] = float(out.saturated)
+        row[v + "thrust_max"] = float(np.max(np.abs(out.thrust)))
         weld = world.model.grasp_joints[i]
-        row[f"v{i+1}_grasp_force"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.ForceLocal)))
-        row[f"v{i+1}_grasp_torque"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.TorqueLocal)))
+        row[v + "grasp_force"] = _norm(np.asarray(mbs.GetObjectOutput(weld, OVT.ForceLocal)))
+        row[v + "grasp_torque"] = _norm(np.asarray(mbs.GetObjectOutput(weld, OVT.TorqueLocal)))
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
     row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])

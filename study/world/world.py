@@ -150,15 +150,21 @@ class World:
         """True distance vectors of Table 4 for vehicle i (the ``estimation='ideal'`` input)."""
         p_i = truth["poses"][i][:3, 3]
         others = np.array([truth["poses"][j][:3, 3] for j in range(self.n) if j != i]).reshape(-1, 3)
+        d_obs = self.ideal_obstacle_vectors(p_i)
+        return IdealDistances(R_wv=truth["poses"][i][:3, :3], d_swarm=p_i - self.scenario.trajectory(t),
+                              d_neighbours=p_i[None, :] - others, d_ee=p_i - truth["ee"][i][:3, 3],
+                              d_obstacles=d_obs)
+
+    def ideal_obstacle_vectors(self, p_i) -> np.ndarray:
+        """True vectors obstacle surface point -> vehicle at position ``p_i`` (rows; NaN beyond the
+        echosounder's range), the ``d_obstacles`` of :meth:`ideal_distances`."""
         d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
         for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
             v = p_i - c
             dist = np.linalg.norm(v)
             if dist - r <= self.sensor_params.echo_max_range:
                 d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
-        return IdealDistances(R_wv=truth["poses"][i][:3, :3], d_swarm=p_i - self.scenario.trajectory(t),
-                              d_neighbours=p_i[None, :] - others, d_ee=p_i - truth["ee"][i][:3, 3],
-                              d_obstacles=d_obs)
+        return d_obs
 
     # -- one control period -------------------------------------------------------------
     def control_step(self, t: float, truth: dict) -> None:
