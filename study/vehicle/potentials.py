@@ -58,6 +58,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -131,6 +133,35 @@ def _repulsive_inverse_square(d, bound: float, k: float, d_min: float):
     dc = np.maximum(np.where(np.isnan(d), bound, d), d_min)
     out = np.where(dc < bound, k * (1.0 / dc**2 - 1.0 / bound**2), 0.0)
     return _finish(out, d)
+
+
+def _length(v) -> float:
+    """Length of a 3-vector of floats, summed in the order of ``np.linalg.norm(..., axis=-1)``."""
+    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _attract(d: float, bound: float, k: float) -> float:
+    """:func:`_attractive_quadratic` of one float distance."""
+    if d != d:
+        return math.nan
+    excess = d - bound if d >= bound else 0.0
+    return -k * (excess * excess) + 0.0
+
+
+def _repulse(d: float, bound: float, k: float, d_min: float) -> float:
+    """:func:`_repulsive_inverse_square` of one float distance (``d_min`` already checked)."""
+    if d != d:
+        return math.nan
+    dc = d if d > d_min else d_min
+    return k * (1.0 / (dc * dc) - 1.0 / bound**2) if dc < bound else 0.0
+
+
+def _along(f: float, v) -> list:
+    """:func:`force_along` for one float magnitude and one 3-vector of floats."""
+    n = _length(v)
+    if not n > 0.0:
+        return [f * 0.0, f * 0.0, f * 0.0]
+    return [f * (v[0] / n), f * (v[1] / n), f * (v[2] / n)]
 
 
 def _rows(x, name: str) -> np.ndarray:
@@ -841,15 +872,32 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     de = _vec3(d_ee, "d_ee")
     do = _rows(d_obstacles, "d_obstacles")
     g = gains
-
-    swarm = force_along(f_swarm(np.linalg.norm(ds), g.R, g.k_s), ds)
-    dn_norm = np.linalg.norm(dn, axis=1)
-    polygon = force_along(f_polygon(dn_norm, g.R, g.k_p, d_min=d_min), dn).sum(axis=0)
-    collisions = force_along(f_collisions(dn_norm, g.d_c, g.k_c, d_min=d_min), dn).sum(axis=0)
-    de_norm = np.linalg.norm(de)
-    ws = force_along(f_ws(de_norm, g.ws_max, g.k_ws), de)
-    racoll = force_along(f_racoll(de_norm, g.ws_min, g.k_ra, d_min=d_min), de)
-    obstacles = obstacle_forces(do, obstacle_radii, g.d_o, g.k_o, d_min=d_min)
+    d_min = _positive("d_min", d_min)
+    radii = np.broadcast_to(np.asarray(obstacle_radii, dtype=float), (do.shape[0],))
+    if np.any(radii < 0.0):
+        raise ValueError("obstacle_radii must be non-negative")
+    # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, on plain floats:
+    # for a handful of 3-vectors this costs a fraction of the array calls and gives the same numbers
+    # (tests/test_fast_paths.py compares the two).
+    swarm = _along(_attract(math.sqrt(ds.dot(ds)), g.R, g.k_s), ds.tolist())
+    polygon, collisions = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
+    bound_p = 2.0 * g.R
+    for row in dn.tolist():
+        dist = _length(row)
+        fp = _along(_repulse(dist, bound_p, g.k_p, d_min), row)
+        fc = _along(_repulse(dist, g.d_c, g.k_c, d_min), row)
+        for c in range(3):
+            polygon[c] += fp[c]
+            collisions[c] += fc[c]
+    de_list = de.tolist()
+    de_norm = math.sqrt(de.dot(de))
+    ws = _along(_attract(de_norm, g.ws_max, g.k_ws), de_list)
+    racoll = _along(_repulse(de_norm, g.ws_min, g.k_ra, d_min), de_list)
+    obstacles = [_along(_repulse(_length(row) - r, g.d_o, g.k_o, d_min), row)
+                 for row, r in zip(do.tolist(), radii.tolist())]
+    swarm, polygon, collisions = np.array(swarm), np.array(polygon), np.array(collisions)
+    ws, racoll = np.array(ws), np.array(racoll)
+    obstacles = np.array(obstacles).reshape(-1, 3)
     if object_environment is None:
         obj_env = np.zeros(3)
     else:
