@@ -146,13 +146,17 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross product along the last axis with broadcasting (faster than np.cross)."""
-    out = np.empty(np.broadcast_shapes(u.shape, v.shape))   # (broadcast_arrays cost more than the product)
-    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
-    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
-    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    return out
+    """Cross product along the last axis with broadcasting (faster than np.cross).
+
+    Component c is ``u[c+1] v[c+2] - u[c+2] v[c+1]`` (indices mod 3): four gathers and three array
+    operations, the same products and difference as the component-wise formula.
+    """
+    return u[..., _NEXT] * v[..., _PREV] - u[..., _PREV] * v[..., _NEXT]
 
 
 def _rot_z(psi: float) -> np.ndarray:
@@ -235,27 +239,37 @@ def link_transforms(q, dh: DHTable) -> np.ndarray:
         end-effector pose of eq. (28).
     """
     q = _as_q(q)
-    theta = q + dh.theta_offset
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(dh.alpha), np.sin(dh.alpha)
-    A = np.zeros((N_JOINTS, 4, 4))
-    A[:, 0, 0] = ct
-    A[:, 0, 1] = -st * ca
-    A[:, 0, 2] = st * sa
-    A[:, 0, 3] = dh.a * ct
-    A[:, 1, 0] = st
-    A[:, 1, 1] = ct * ca
-    A[:, 1, 2] = -ct * sa
-    A[:, 1, 3] = dh.a * st
-    A[:, 2, 1] = sa
-    A[:, 2, 2] = ca
-    A[:, 2, 3] = dh.d
-    A[:, 3, 3] = 1.0
-    T = np.empty((N_JOINTS + 1, 4, 4))
-    T[0] = np.eye(4)
-    for i in range(N_JOINTS):
-        T[i + 1] = T[i] @ A[i]
-    return T
+    a, d, ca, sa, offset = _dh_floats(dh)
+    out = np.empty((N_JOINTS + 1, 4, 4))
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
+    out[0, :3] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0))
+    # axes x, y, z and origin p of frame i in the base frame; T_i+1 = T_i A_i with
+    # A_i = [[c, -s ca, s sa, a c], [s, c ca, -c sa, a s], [0, sa, ca, d]] applied column by column
+    x0, x1, x2 = 1.0, 0.0, 0.0
+    y0, y1, y2 = 0.0, 1.0, 0.0
+    z0, z1, z2 = 0.0, 0.0, 1.0
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    for i, qi in enumerate(q.tolist()):
+        th = qi + offset[i]
+        c, s = math.cos(th), math.sin(th)
+        cai, sai, ai, di = ca[i], sa[i], a[i], d[i]
+        u0, u1, u2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s          # Rz: new y before Rx
+        x0, x1, x2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
+        p0, p1, p2 = p0 + di * z0 + ai * x0, p1 + di * z1 + ai * x1, p2 + di * z2 + ai * x2
+        y0, y1, y2, z0, z1, z2 = (u0 * cai + z0 * sai, u1 * cai + z1 * sai, u2 * cai + z2 * sai,
+                                  z0 * cai - u0 * sai, z1 * cai - u1 * sai, z2 * cai - u2 * sai)
+        out[i + 1, :3] = ((x0, y0, z0, p0), (x1, y1, z1, p1), (x2, y2, z2, p2))
+    return out
+
+
+def _dh_floats(dh: DHTable) -> tuple:
+    """The constant rows of ``dh`` as float lists ``(a, d, cos alpha, sin alpha, theta_offset)``, kept on the table."""
+    cached = dh.__dict__.get("_floats")
+    if cached is None:
+        cached = (dh.a.tolist(), dh.d.tolist(), np.cos(dh.alpha).tolist(), np.sin(dh.alpha).tolist(),
+                  dh.theta_offset.tolist())
+        object.__setattr__(dh, "_floats", cached)
+    return cached
 
 
 def forward_kinematics(q, dh: DHTable) -> np.ndarray:
@@ -403,8 +417,33 @@ def manipulability_and_gradient(T: np.ndarray, J: np.ndarray) -> tuple[float, np
         return 0.0, np.zeros(N_JOINTS)
     w = np.sqrt(det)
     B = np.linalg.solve(A, J)  # (J J^T)^-1 J
-    dJ = _jacobian_derivatives(T)
-    return float(w), w * np.einsum("ij,kij->k", B, dJ)
+    return float(w), w * _trace_with_jacobian_derivatives(T, B)
+
+
+def _trace_with_jacobian_derivatives(T: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``g_k = sum_ij B_ij dJ_ij/dq_k`` for k = 1..7 without forming ``dJ`` (:func:`_jacobian_derivatives`).
+
+    With ``a_i``, ``b_i`` the linear and angular rows of column ``i`` of ``B`` and the derivatives
+    of :func:`_jacobian_derivatives`, the scalar triple product turns every term into a product
+    with ``z_k`` or ``z_k x r_k``:
+
+    * ``i <= k`` (only ``p_e`` moves): ``a_i . (z_i x (z_k x r_k)) = (z_k x r_k) . (a_i x z_i)``;
+    * ``i > k``: ``a_i . ((z_k x z_i) x r_i + z_i x (z_k x r_i)) + b_i . (z_k x z_i) = z_k . v_i`` with
+      ``v_i = z_i x (r_i x a_i) + r_i x (a_i x z_i) + z_i x b_i``;
+
+    so ``g_k = (z_k x r_k) . sum_{i<=k} (a_i x z_i) + z_k . sum_{i>k} v_i``: running sums over the
+    joints instead of the 7x7 table of derivative columns (equal to round-off, tests/test_fast_paths.py).
+    """
+    z = T[:-1, :3, 2]
+    r = T[-1, :3, 3] - T[:-1, :3, 3]                  # r_i = p_e - p_i
+    a = B[:3].T
+    b = B[3:].T
+    axz = _cross(a, z)
+    v = _cross(z, _cross(r, a)) + _cross(r, axz) + _cross(z, b)
+    S = np.cumsum(axz, axis=0)                        # sum over i <= k
+    V = np.zeros_like(v)
+    V[:-1] = np.cumsum(v[::-1], axis=0)[::-1][1:]     # sum over i > k
+    return np.einsum("kj,kj->k", _cross(z, r), S) + np.einsum("kj,kj->k", z, V)
 
 
 def damped_pseudoinverse(J, k: float) -> np.ndarray:

@@ -51,3 +51,39 @@ def test_vehicle_forces_float_path_matches_the_array_functions(params, case):
     for name, value in ref.items():
         np.testing.assert_allclose(getattr(got, name), value, rtol=1e-13, atol=1e-12, equal_nan=True,
                                    err_msg=f"{name}, case {case}")
+
+
+def test_manipulability_gradient_by_running_sums_matches_the_derivative_table(params):
+    """The gradient of w (eq. 36) from running sums equals the one from the full table dJ/dq_k."""
+    from mbs_models import arm
+    dh = arm.DHTable.from_parameters(params)
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        q = rng.uniform(-np.pi, np.pi, 7)
+        T = arm.link_transforms(q, dh)
+        J = arm._jacobian_from_transforms(T)
+        A = J @ J.T
+        w = np.sqrt(np.linalg.det(A))
+        ref = w * np.einsum("ij,kij->k", np.linalg.solve(A, J), arm._jacobian_derivatives(T))
+        w_new, g = arm.manipulability_and_gradient(T, J)
+        assert w_new == pytest.approx(w, rel=1e-14)
+        np.testing.assert_allclose(g, ref, rtol=1e-10, atol=1e-13 * max(1.0, np.abs(ref).max()))
+
+
+def test_link_transforms_match_the_product_of_dh_matrices(params):
+    """T_0^i from the float recursion equals the product A_1 ... A_i of the DH matrices (eq. 28)."""
+    from mbs_models import arm
+    dh = arm.DHTable.from_parameters(params)
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.uniform(-np.pi, np.pi, 7)
+        T = np.eye(4)
+        got = arm.link_transforms(q, dh)
+        np.testing.assert_array_equal(got[0], np.eye(4))
+        for i in range(7):
+            th = q[i] + dh.theta_offset[i]
+            ct, st, ca, sa = np.cos(th), np.sin(th), np.cos(dh.alpha[i]), np.sin(dh.alpha[i])
+            A = np.array([[ct, -st * ca, st * sa, dh.a[i] * ct], [st, ct * ca, -ct * sa, dh.a[i] * st],
+                          [0.0, sa, ca, dh.d[i]], [0.0, 0.0, 0.0, 1.0]])
+            T = T @ A
+            np.testing.assert_allclose(got[i + 1], T, rtol=0, atol=1e-14, err_msg=f"frame {i + 1}")

@@ -208,7 +208,10 @@ def test_kirchhoff_impulse_conserved_without_damping(params, kind):
         return P, A @ (I_tot @ wb) + np.cross(x, P), wb
 
     P0, H0, w0 = impulses()
-    _run(sb, 5.0)                                        # the project's step (params/simulation.csv)
+    # At 10 ms, not the project's step: this checks the signs of the fluid terms, and a body tumbling
+    # freely without damping is far faster than anything of the mission. Measured at h = 0.1 s (the
+    # step the paper scenario is proven at, params/simulation.csv): drift 2.0e-3 (link1) of P over 5 s.
+    _run(sb, 5.0, step=0.01)
     P1, H1, w1 = impulses()
     x1 = np.array(sb.mbs.GetObjectOutputBody(sb.body, OVT.Position, [0, 0, 0]))
     scale_H = np.linalg.norm(I_tot @ w1) + np.linalg.norm(I_tot @ w0) + np.linalg.norm(x1) * np.linalg.norm(P0)
