@@ -434,16 +434,35 @@ def _trace_with_jacobian_derivatives(T: np.ndarray, B: np.ndarray) -> np.ndarray
     so ``g_k = (z_k x r_k) . sum_{i<=k} (a_i x z_i) + z_k . sum_{i>k} v_i``: running sums over the
     joints instead of the 7x7 table of derivative columns (equal to round-off, tests/test_fast_paths.py).
     """
-    z = T[:-1, :3, 2]
-    r = T[-1, :3, 3] - T[:-1, :3, 3]                  # r_i = p_e - p_i
-    a = B[:3].T
-    b = B[3:].T
-    axz = _cross(a, z)
-    v = _cross(z, _cross(r, a)) + _cross(r, axz) + _cross(z, b)
-    S = np.cumsum(axz, axis=0)                        # sum over i <= k
-    V = np.zeros_like(v)
-    V[:-1] = np.cumsum(v[::-1], axis=0)[::-1][1:]     # sum over i > k
-    return np.einsum("kj,kj->k", _cross(z, r), S) + np.einsum("kj,kj->k", z, V)
+    Tl = T[:, :3, 2:].tolist()            # frame i: rows [[z_x, p_x], [z_y, p_y], [z_z, p_z]]
+    Bl = B.T.tolist()                    # column i of B: [a_i, b_i]
+    pe0, pe1, pe2 = Tl[7][0][1], Tl[7][1][1], Tl[7][2][1]
+    first, v = [], []
+    s0 = s1 = s2 = 0.0
+    for i in range(N_JOINTS):            # plain floats: 7 joints of 3-vectors cost less than array calls
+        f = Tl[i]
+        z0, z1, z2 = f[0][0], f[1][0], f[2][0]
+        r0, r1, r2 = pe0 - f[0][1], pe1 - f[1][1], pe2 - f[2][1]
+        a0, a1, a2, b0, b1, b2 = Bl[i]
+        c0, c1, c2 = a1 * z2 - a2 * z1, a2 * z0 - a0 * z2, a0 * z1 - a1 * z0          # a_i x z_i
+        s0 += c0
+        s1 += c1
+        s2 += c2                                                                     # sum over i <= k
+        zr0, zr1, zr2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0       # z_k x r_k
+        first.append((zr0 * s0 + zr1 * s1 + zr2 * s2, z0, z1, z2))
+        ra0, ra1, ra2 = r1 * a2 - r2 * a1, r2 * a0 - r0 * a2, r0 * a1 - r1 * a0       # r_i x a_i
+        v.append((z1 * ra2 - z2 * ra1 + r1 * c2 - r2 * c1 + z1 * b2 - z2 * b1,
+                  z2 * ra0 - z0 * ra2 + r2 * c0 - r0 * c2 + z2 * b0 - z0 * b2,
+                  z0 * ra1 - z1 * ra0 + r0 * c1 - r1 * c0 + z0 * b1 - z1 * b0))
+    g = [0.0] * N_JOINTS
+    V0 = V1 = V2 = 0.0                                                               # sum over i > k
+    for k in range(N_JOINTS - 1, -1, -1):
+        t, z0, z1, z2 = first[k]
+        g[k] = t + z0 * V0 + z1 * V1 + z2 * V2
+        V0 += v[k][0]
+        V1 += v[k][1]
+        V2 += v[k][2]
+    return np.array(g)
 
 
 def damped_pseudoinverse(J, k: float) -> np.ndarray:

@@ -87,3 +87,24 @@ def test_link_transforms_match_the_product_of_dh_matrices(params):
                           [0.0, sa, ca, dh.d[i]], [0.0, 0.0, 0.0, 1.0]])
             T = T @ A
             np.testing.assert_allclose(got[i + 1], T, rtol=0, atol=1e-14, err_msg=f"frame {i + 1}")
+
+
+def test_kernel_projection_by_minors_matches_the_svd_projector(params):
+    """(I - J^+ J) x from the signed 6x6 minors equals the SVD projector, also for a singular J."""
+    from mbs_models import arm
+    from study.vehicle.controllers import kernel_projection
+    dh = arm.DHTable.from_parameters(params)
+    rng = np.random.default_rng(11)
+    for k in range(30):
+        J = arm.geometric_jacobian(rng.uniform(-np.pi, np.pi, 7), dh)
+        if k == 0:
+            J = rng.normal(size=(6, 5)) @ rng.normal(size=(5, 7))   # rank 5: the minors vanish
+        x = rng.normal(size=7)
+        Nk = np.linalg.svd(J)[2][6:].T
+        ref = Nk @ (Nk.T @ x)
+        got = kernel_projection(J, x)
+        if np.linalg.matrix_rank(J) == 6:
+            np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(J @ got, 0.0, atol=1e-12)
+        else:
+            np.testing.assert_allclose(got, ref, atol=1e-12)   # the SVD fallback

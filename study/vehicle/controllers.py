@@ -564,6 +564,29 @@ class ThrusterAllocator:
 # ----------------------------------------------------------------------------
 # Arm controller (Fig. 14, eq. 32-37)
 # ----------------------------------------------------------------------------
+#: Column sets of the 6x6 minors of a 6x7 Jacobian: row k leaves out column k.
+_MINOR_COLUMNS = np.array([[c for c in range(N_JOINTS) if c != k] for k in range(N_JOINTS)])
+_MINOR_SIGNS = np.array([(-1.0) ** k for k in range(N_JOINTS)])
+
+
+def kernel_projection(J: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """``x`` projected onto the kernel of the 6x7 Jacobian ``J``, ``(I - J^+ J) x``.
+
+    The kernel of a full-rank 6x7 matrix is spanned by its vector of signed maximal minors,
+    ``n_k = (-1)^k det(J without column k)`` (``J n = 0``: each row of ``J n`` is the
+    determinant of a 7x7 matrix with a repeated row), whose squared length is ``det(J J^T)``
+    (Cauchy-Binet). So the projection is ``n (n . x) / (n . n)``: one batched 6x6 determinant
+    instead of an SVD. When ``J`` is (nearly) rank deficient the minors vanish and the kernel is
+    taken from the SVD as before (its last right singular vector).
+    """
+    n = _MINOR_SIGNS * np.linalg.det(np.transpose(J[:, _MINOR_COLUMNS], (1, 0, 2)))
+    nn = float(n @ n)
+    if nn > 1e-20 * max(1.0, float(np.abs(J).max())) ** 12:
+        return n * (float(n @ x) / nn)
+    Nk = np.linalg.svd(J)[2][6:].T
+    return Nk @ (Nk.T @ x)
+
+
 class ArmController:
     """Closed-loop inverse kinematics of the 7-DOF arm (Fig. 14, eq. 32-37).
 
@@ -675,9 +698,7 @@ class ArmController:
         if p.clik_k0 > 0:
             qdot0 = p.clik_k0 * grad_w
             if self.nullspace == "exact":
-                Vt = np.linalg.svd(J)[2]
-                Nk = Vt[6:].T
-                qdot = qdot + Nk @ (Nk.T @ qdot0)
+                qdot = qdot + kernel_projection(J, qdot0)
             else:
                 qdot = qdot + qdot0 - J_star @ (J @ qdot0)
         peak = float(np.max(np.abs(qdot)))
