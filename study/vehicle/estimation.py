@@ -27,6 +27,7 @@ implemented and the difference noted here):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -175,6 +176,17 @@ class PositionPropagator:
         return np.array([self.x[0, 0], self.x[1, 0], self.z])
 
 
+def _dist(a, b) -> float:
+    """Distance of two 3-vectors of floats."""
+    x, y, z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _nearest(points):
+    """The point (3 floats) nearest to the origin, the first of equal ones."""
+    return min(points, key=lambda p: p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+
+
 class ObstacleTracker:
     """Association of unlabelled echosounder returns with obstacle tracks (input of eq. 22).
 
@@ -213,20 +225,22 @@ class ObstacleTracker:
         (n_tracks, 3) vehicle -> nearest echo point of each track, NaN for a free row.
         """
         pts = np.asarray(returns_world, float).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        pts = pts[np.isfinite(pts).all(axis=1)].tolist()
         n = len(self.tracks)
-        groups: list[list[np.ndarray]] = [[] for _ in range(n)]
-        live = [k for k in range(n) if np.all(np.isfinite(self.tracks[k]))]
-        fresh: list[list[np.ndarray]] = []
-        for q in pts:
+        gate = self.gate
+        tracks = self.tracks.tolist()
+        live = [k for k in range(n) if all(math.isfinite(x) for x in tracks[k])]
+        groups: list[list[list[float]]] = [[] for _ in range(n)]
+        fresh: list[list[list[float]]] = []
+        for q in pts:               # plain floats: a few dozen returns and tracks per period
             if live:
-                d = [float(np.linalg.norm(q - self.tracks[k])) for k in live]
-                j = int(np.argmin(d))
-                if d[j] < self.gate:
+                d = [_dist(q, tracks[k]) for k in live]
+                j = min(range(len(d)), key=d.__getitem__)      # first of equal minima, as argmin
+                if d[j] < gate:
                     groups[live[j]].append(q)
                     continue
             for g in fresh:
-                if np.linalg.norm(q - g[0]) < self.gate:
+                if _dist(q, g[0]) < gate:
                     g.append(q)
                     break
             else:
@@ -234,11 +248,9 @@ class ObstacleTracker:
         new = np.full_like(self.tracks, np.nan)
         for k in range(n):
             if groups[k]:
-                g = np.array(groups[k])
-                new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+                new[k] = _nearest(groups[k])
         free = [k for k in range(n) if not np.all(np.isfinite(new[k]))]
         for g, k in zip(fresh, free):
-            g = np.array(g)
-            new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+            new[k] = _nearest(g)
         self.tracks = new
         return new.copy()
