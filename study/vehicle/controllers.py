@@ -210,6 +210,8 @@ class PID:
         self._lp_weight = np.where(active, 1.0 - self.setpoint_weight, 0.0)
         with np.errstate(divide="ignore", invalid="ignore"):
             self._lp_gain = np.where(active, 1.0 - np.exp(-self.dt * self.ki / self.kp), 0.0)
+            self._zmax = np.where(self.ki > 0, self.integral_limit / self.ki, 0.0)   # bound of the integral
+        self._prefilter = bool(np.any(self._lp_weight > 0))
         self.reset()
 
     def reset(self, integral=None) -> None:
@@ -230,9 +232,8 @@ class PID:
         self.d_term = np.zeros(self.n)
 
     def _clamp(self, z: np.ndarray) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zmax = np.where(self.ki > 0, self.integral_limit / self.ki, 0.0)
-        return np.clip(z, -zmax, zmax)
+        zmax = self._zmax
+        return np.minimum(np.maximum(z, -zmax), zmax)
 
     def _diff(self, a, b):
         d = np.asarray(a, dtype=float) - np.asarray(b, dtype=float)
@@ -262,7 +263,7 @@ class PID:
         y = np.broadcast_to(np.asarray(measurement, dtype=float), (self.n,))
         r = np.broadcast_to(np.asarray(setpoint, dtype=float), (self.n,))
         e = self._diff(r, y)
-        if np.any(self._lp_weight > 0):
+        if self._prefilter:
             if self._r_lp is None:
                 self._r_lp = y.copy()
             lead = self._diff(r, self._r_lp)              # r - r_lp

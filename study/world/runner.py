@@ -126,14 +126,14 @@ def _row(world: World, t: float, truth: dict) -> dict:
         row[v + "dee_err"] = _norm(out.d_ee - (p_i - truth["ee"][i][:3, 3]))
         if n_obs:
             ideal = world.ideal_obstacle_vectors(p_i)
-            dobs = keys["dobs"][i]
-            for k in range(n_obs):
-                if scanning:
-                    # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
-                    errs_k = np.linalg.norm(out.d_obstacles - ideal[k], axis=1)
-                    row[dobs[k]] = float(np.nanmin(errs_k)) if np.any(np.isfinite(errs_k)) else np.nan
-                else:
-                    row[dobs[k]] = float(np.linalg.norm(out.d_obstacles[k] - ideal[k]))
+            if scanning:
+                # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
+                errs = np.sqrt(np.square(out.d_obstacles[None, :, :] - ideal[:, None, :]).sum(axis=2))
+                errs = np.where(np.isnan(errs), np.inf, errs).min(axis=1)      # nanmin over the tracks
+                errs = np.where(np.isinf(errs), np.nan, errs)
+            else:
+                errs = np.sqrt(np.square(out.d_obstacles - ideal).sum(axis=1))
+            row.update(zip(keys["dobs"][i], errs.tolist()))
         row[v + "saturated"] = float(out.saturated)
         row[v + "thrust_max"] = float(np.max(np.abs(out.thrust)))
         weld = world.model.grasp_joints[i]
