@@ -206,10 +206,11 @@ class VehicleAgent:
             self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
         att = self._mahony.update(r.gyro, r.acc, mag, dt)
         R_wv = att.R
-        eta_obj, R_ov = est.vehicle_in_object_frame(r.q, k.dh, k.T_vehicle_base, k.T_object_grasp)
-        p_ee_v = est.end_effector_in_vehicle_frame(r.q, k.dh, k.T_vehicle_base)
+        T_base_ee = arm_kin.forward_kinematics(np.asarray(r.q, float), k.dh)     # once for eq. 16 and 21
+        eta_obj, R_ov = est.vehicle_in_object_frame(r.q, k.dh, k.T_vehicle_base, k.T_object_grasp, T_base_ee)
+        p_ee_v = est.end_effector_in_vehicle_frame(r.q, k.dh, k.T_vehicle_base, T_base_ee)
         if self._T_des is None:             # the predefined end-effector pose: the grasp seen at t = 0
-            self._T_des = arm_kin.forward_kinematics(np.asarray(r.q, float), k.dh)
+            self._T_des = T_base_ee.copy()
 
         self._read_inbox(t, R_wv, eta_obj, R_ov)
         for kind, src in self._schedule.due(self._t_prev, t):

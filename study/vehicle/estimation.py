@@ -35,7 +35,7 @@ import numpy as np
 from mbs_models import arm as arm_kin
 
 
-def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp) -> tuple[np.ndarray, np.ndarray]:
+def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp, T_base_ee=None) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 16: the vehicle's position in the object frame and the rotation R_ov.
 
     Parameters
@@ -44,21 +44,28 @@ def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp) -> tuple[np.n
     dh : mbs_models.arm.DHTable.
     T_vehicle_base : (4,4) arm base in the vehicle frame (d_V^V and its rotation).
     T_object_grasp : (4,4) end-effector (grasp) frame in the object frame (d_cp^obj, known).
+    T_base_ee : (4,4), optional; ``forward_kinematics(q, dh)`` if the caller already has it.
 
     Returns
     -------
     eta_ov : (3,) vehicle frame origin in the object frame [m].
     R_ov : (3,3) vehicle to object rotation.
     """
-    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    if T_base_ee is None:
+        T_base_ee = arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    T_ve = T_vehicle_base @ T_base_ee
     R_ov = T_object_grasp[:3, :3] @ T_ve[:3, :3].T
     eta_ov = T_object_grasp[:3, 3] - R_ov @ T_ve[:3, 3]
     return eta_ov, R_ov
 
 
-def end_effector_in_vehicle_frame(q, dh, T_vehicle_base) -> np.ndarray:
-    """Eq. 21 inner term: end-effector position in the vehicle frame, d_V^V + R_vb d_DK [m]."""
-    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+def end_effector_in_vehicle_frame(q, dh, T_vehicle_base, T_base_ee=None) -> np.ndarray:
+    """Eq. 21 inner term: end-effector position in the vehicle frame, d_V^V + R_vb d_DK [m].
+
+    ``T_base_ee``: ``forward_kinematics(q, dh)`` if the caller already has it."""
+    if T_base_ee is None:
+        T_base_ee = arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    T_ve = T_vehicle_base @ T_base_ee
     return T_ve[:3, 3].copy()
 
 
