@@ -181,6 +181,74 @@ class Model:
         self._vlayout = lay
         return lay
 
+    def _state_layout(self) -> dict:
+        """Coordinate indices for :meth:`kinematic_state` (built once)."""
+        lay = getattr(self, "_slayout", None)
+        if lay is not None:
+            return lay
+        sd = self.mbs.systemData
+        nodes = [self.object_node] + [v.node for v in self.vehicles] + [a.nodes[-1] for a in self.arms]
+        turns = [self.mbs.GetObject(s)["nodeNumber"] for a in self.arms for s in a.servos]
+        lay = {"ltg": np.array([sd.GetNodeLTGODE2(nd) for nd in nodes], dtype=int),
+               "turns": np.array([sd.GetNodeLTGData(nd)[0] for nd in turns], dtype=int).reshape(len(self.arms), 7),
+               "qref": np.asarray(sd.GetODE2Coordinates(configuration=exu.ConfigurationType.Reference)),
+               "cog": np.array([v.cog_offset for v in self.vehicles]).reshape(-1, 3),
+               "ee_local": np.array([a.link_local_frames[-1] for a in self.arms]).reshape(-1, 4, 4)}
+        self._slayout = lay
+        return lay
+
+    def kinematic_state(self) -> dict:
+        """The true state the world samples each control period, from the coordinate vectors at once.
+
+        The same quantities as :meth:`vehicle_pose`, :meth:`body_pose`, :meth:`end_effector_pose` and
+        the node and body outputs (``Velocity``, ``Acceleration``, ``AngularVelocityLocal``), computed
+        from ``GetODE2Coordinates`` (and its two derivatives): every rigid body's node is its reference
+        point, with Euler parameters. The servo angles (DH angles theta) are the data coordinates in
+        which each torsional servo keeps its last angle, continuous over turns. Reading them this way
+        costs three vector reads instead of about 60 output calls per period, each of which Exudyn
+        counts as a vector allocation (the source of its "large amount of memory allocations" warning).
+
+        Returns a dict of arrays: ``vehicle_T`` (n,4,4), ``vehicle_vel``, ``vehicle_acc``,
+        ``vehicle_omega`` (n,3; omega in the body frame), ``ee_T`` (n,4,4), ``object_T`` (4,4) and
+        ``theta`` (n,7).
+        """
+        L = self._state_layout()
+        sd = self.mbs.systemData
+        n = len(self.vehicles)
+        q = (L["qref"] + np.asarray(sd.GetODE2Coordinates()))[L["ltg"]]
+        q_t = np.asarray(sd.GetODE2Coordinates_t())[L["ltg"]]
+        q_tt = np.asarray(sd.GetODE2Coordinates_tt())[L["ltg"]]
+        R = euler_parameters_to_rotation(q[:, 3:7])
+        T = np.zeros((q.shape[0], 4, 4))
+        T[:, :3, :3] = R
+        T[:, :3, 3] = q[:, :3]
+        T[:, 3, 3] = 1.0
+        veh = T[1:1 + n].copy()
+        veh[:, :3, 3] -= (R[1:1 + n] @ L["cog"][:, :, None])[:, :, 0]
+        ep, ep_t = q[1:1 + n, 3:7], q_t[1:1 + n, 3:7]
+        e0, e1, e2, e3 = ep[:, 0], ep[:, 1], ep[:, 2], ep[:, 3]
+        G = 2.0 * np.stack([np.stack([-e1, e0, e3, -e2], 1), np.stack([-e2, -e3, e0, e1], 1),
+                            np.stack([-e3, e2, -e1, e0], 1)], 1)                     # omega_body = G ep_t
+        return {"vehicle_T": veh, "vehicle_vel": q_t[1:1 + n, :3], "vehicle_acc": q_tt[1:1 + n, :3],
+                "vehicle_omega": (G @ ep_t[:, :, None])[:, :, 0], "ee_T": T[1 + n:] @ L["ee_local"],
+                "object_T": T[0], "theta": np.asarray(sd.GetDataCoordinates())[L["turns"]]}
+
+    def grasp_load_norms(self) -> np.ndarray:
+        """(n,2) magnitudes of the force [N] and torque [N m] each grasp weld carries.
+
+        The weld's six Lagrange multipliers (its algebraic coordinates) are its reaction force and
+        torque in the joint frame; their lengths are those of the ``ForceLocal`` and ``TorqueLocal``
+        outputs (equal to round-off, tests/test_fast_paths.py), read here in one call without the
+        per-output vector allocations Exudyn counts.
+        """
+        idx = getattr(self, "_grasp_ae", None)
+        if idx is None:
+            sd = self.mbs.systemData
+            idx = np.array([list(sd.GetObjectLTGAE(w))[:6] for w in self.grasp_joints], dtype=int)
+            self._grasp_ae = idx
+        lam = np.asarray(self.mbs.systemData.GetAECoordinates())[idx]
+        return np.sqrt(np.stack([np.square(lam[:, :3]).sum(axis=1), np.square(lam[:, 3:]).sum(axis=1)], axis=1))
+
     def constraint_violation(self) -> dict:
         """Largest violation of the revolute joints and of the grasp welds at the current state.
 

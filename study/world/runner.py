@@ -110,7 +110,7 @@ def _row(world: World, t: float, truth: dict) -> dict:
     row.update(zip(keys["obj"], (To[0, 3], To[1, 3], To[2, 3], *rotation_to_rpy(To[:3, :3]).tolist())))
     gd = world.scenario.trajectory(t)
     row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
-    mbs = world.model.mbs
+    grasp = world.model.grasp_load_norms().tolist()       # force and torque of each weld
     scanning = getattr(world, "scanning", False)
     n_obs = len(world.obstacle_radii)
     for i, out in enumerate(world.outputs):
@@ -136,9 +136,7 @@ def _row(world: World, t: float, truth: dict) -> dict:
             row.update(zip(keys["dobs"][i], errs.tolist()))
         row[v + "saturated"] = float(out.saturated)
         row[v + "thrust_max"] = float(np.max(np.abs(out.thrust)))
-        weld = world.model.grasp_joints[i]
-        row[v + "grasp_force"] = _norm(np.asarray(mbs.GetObjectOutput(weld, OVT.ForceLocal)))
-        row[v + "grasp_torque"] = _norm(np.asarray(mbs.GetObjectOutput(weld, OVT.TorqueLocal)))
+        row[v + "grasp_force"], row[v + "grasp_torque"] = grasp[i]
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
     row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])

@@ -136,15 +136,10 @@ class World:
     def read_truth(self) -> dict:
         """True state of every vehicle and of the object at the current solver state."""
         m = self.model
-        mbs = m.mbs
-        poses = [m.vehicle_pose(i) for i in range(self.n)]
-        acc = [np.array(mbs.GetNodeOutput(v.node, OVT.Acceleration)) for v in m.vehicles]
-        vel = [np.array(mbs.GetNodeOutput(v.node, OVT.Velocity)) for v in m.vehicles]
-        omega = [np.array(mbs.GetObjectOutputBody(v.body, OVT.AngularVelocityLocal, [0, 0, 0])) for v in m.vehicles]
-        q = [np.array([mbs.GetObjectOutput(s, OVT.Rotation) for s in a.servos]) - m.dh.theta_offset for a in m.arms]
-        ee = [m.end_effector_pose(i) for i in range(self.n)]
-        return {"poses": poses, "acc": acc, "vel": vel, "omega": omega, "q": q, "ee": ee,
-                "object": m.body_pose(m.object_body)}
+        s = m.kinematic_state()          # one read of the coordinates (Model.kinematic_state)
+        q = s["theta"] - m.dh.theta_offset
+        return {"poses": list(s["vehicle_T"]), "acc": list(s["vehicle_acc"]), "vel": list(s["vehicle_vel"]),
+                "omega": list(s["vehicle_omega"]), "q": list(q), "ee": list(s["ee_T"]), "object": s["object_T"]}
 
     def ideal_distances(self, truth, i, t) -> IdealDistances:
         """True distance vectors of Table 4 for vehicle i (the ``estimation='ideal'`` input)."""
