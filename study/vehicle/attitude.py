@@ -20,6 +20,13 @@ __all__ = [
 ]
 
 
+def _norm(v) -> float:
+    """Euclidean norm of a vector: ``np.linalg.norm``'s own arithmetic (sqrt of the dot product)
+    without its per-call overhead."""
+    v = np.asarray(v, dtype=float).ravel()
+    return math.sqrt(v.dot(v))
+
+
 def _positive(value, name: str) -> float:
     value = float(value)
     if not (math.isfinite(value) and value > 0):
@@ -54,7 +61,7 @@ def quat_to_matrix(q) -> np.ndarray:
     numpy.ndarray, shape (3, 3)
         ``R_wb``, mapping body vectors to the world frame.
     """
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    w, x, y, z = np.asarray(q, dtype=float) / _norm(q)
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
@@ -92,7 +99,7 @@ def matrix_to_quat(R) -> np.ndarray:
         s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
         q = [(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, (R[1, 2] + R[2, 1]) / s, 0.25 * s]
     q = np.array(q)
-    q /= np.linalg.norm(q)
+    q /= _norm(q)
     return -q if q[0] < 0 else q
 
 
@@ -300,14 +307,14 @@ class MahonyFilter:
         R = self.R
         omega = np.zeros(3)
         a = np.asarray(acc, dtype=float).reshape(3)
-        na = np.linalg.norm(a)
+        na = _norm(a)
         if na > 0 and self.w_acc > 0:
             v = -a / na
             v_hat = R[2]  # R^T [0, 0, 1]
             omega += self.w_acc * _cross3(v, v_hat)
         if mag is not None and self.w_mag > 0:
             m = np.asarray(mag, dtype=float).reshape(3)
-            nm = np.linalg.norm(m)
+            nm = _norm(m)
             if nm > 0:
                 v = m / nm
                 if self.mag_reference in ("known", "heading"):
@@ -348,12 +355,12 @@ class MahonyFilter:
         omega_mes = self.correction(acc, mag)
         self.bias = self.bias - self.ki * omega_mes * dt
         rate = np.asarray(gyro, dtype=float).reshape(3) - self.bias + self.kp * omega_mes
-        angle = float(np.linalg.norm(rate)) * dt
+        angle = _norm(rate) * dt
         if angle > 0:
-            axis = rate / np.linalg.norm(rate)
+            axis = rate / _norm(rate)
             dq = np.concatenate([[math.cos(0.5 * angle)], math.sin(0.5 * angle) * axis])
             q = _quat_mul(self.q, dq)
-            self.q = q / np.linalg.norm(q)
+            self.q = q / _norm(q)
         R = self.R
         return Attitude(R, matrix_to_rpy(R))
 

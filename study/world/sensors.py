@@ -63,6 +63,13 @@ __all__ = [
 ]
 
 
+def _norm(v) -> float:
+    """Euclidean norm of a vector: ``np.linalg.norm``'s own arithmetic (sqrt of the dot product)
+    without its per-call overhead."""
+    v = np.asarray(v, dtype=float).ravel()
+    return math.sqrt(v.dot(v))
+
+
 # --------------------------------------------------------------------------- helpers
 def per_sample_sigma(density: float, dt: float) -> float:
     """Per-sample standard deviation of a white noise given by its density.
@@ -596,7 +603,7 @@ class Echosounder:
         u_phi = self.rng.random(m)
         cos_half = math.cos(0.5 * par.echo_beam_width_rad)
         for k in np.flatnonzero(detected):
-            rho = float(np.linalg.norm(vec[k]))
+            rho = _norm(vec[k])
             u = vec[k] / rho
             rho_m = rho + par.echo_sigma * n_range[k]
             if par.echo_beam_width > 0:
@@ -654,7 +661,7 @@ class ScanningSonar:
         best = math.inf
         for c, r in zip(centres, radii):
             v = c - p
-            dist = float(np.linalg.norm(v))
+            dist = _norm(v)
             if dist <= r:
                 return math.nan                      # inside an obstacle: no sensible echo
             psi = math.acos(max(-1.0, min(1.0, float(v @ u) / dist)))
