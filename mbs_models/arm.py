@@ -240,26 +240,25 @@ def link_transforms(q, dh: DHTable) -> np.ndarray:
     """
     q = _as_q(q)
     a, d, ca, sa, offset = _dh_floats(dh)
-    out = np.empty((N_JOINTS + 1, 4, 4))
-    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
-    out[0, :3] = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 1.0, 0.0))
     # axes x, y, z and origin p of frame i in the base frame; T_i+1 = T_i A_i with
     # A_i = [[c, -s ca, s sa, a c], [s, c ca, -c sa, a s], [0, sa, ca, d]] applied column by column
     x0, x1, x2 = 1.0, 0.0, 0.0
     y0, y1, y2 = 0.0, 1.0, 0.0
     z0, z1, z2 = 0.0, 0.0, 1.0
     p0, p1, p2 = 0.0, 0.0, 0.0
+    flat = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    cos, sin = math.cos, math.sin
     for i, qi in enumerate(q.tolist()):
         th = qi + offset[i]
-        c, s = math.cos(th), math.sin(th)
+        c, s = cos(th), sin(th)
         cai, sai, ai, di = ca[i], sa[i], a[i], d[i]
         u0, u1, u2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s          # Rz: new y before Rx
         x0, x1, x2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
         p0, p1, p2 = p0 + di * z0 + ai * x0, p1 + di * z1 + ai * x1, p2 + di * z2 + ai * x2
         y0, y1, y2, z0, z1, z2 = (u0 * cai + z0 * sai, u1 * cai + z1 * sai, u2 * cai + z2 * sai,
                                   z0 * cai - u0 * sai, z1 * cai - u1 * sai, z2 * cai - u2 * sai)
-        out[i + 1, :3] = ((x0, y0, z0, p0), (x1, y1, z1, p1), (x2, y2, z2, p2))
-    return out
+        flat += (x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2, 0.0, 0.0, 0.0, 1.0)
+    return np.array(flat).reshape(N_JOINTS + 1, 4, 4)
 
 
 def _dh_floats(dh: DHTable) -> tuple:
