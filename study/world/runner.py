@@ -120,7 +120,7 @@ def _row(world: World, t: float, truth: dict) -> dict:
         row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
         v = f"v{i+1}_"
         p_i = poses[i][:3, 3]
-        errs = [float(np.linalg.norm(d - (p_i - poses[j][:3, 3]))) for j, d in out.d_neighbours.items()]
+        errs = [_norm(d - (p_i - poses[j][:3, 3])) for j, d in out.d_neighbours.items()]
         row[v + "dnb_err"] = max(errs) if errs else np.nan
         row[v + "dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
         row[v + "dee_err"] = _norm(out.d_ee - (p_i - truth["ee"][i][:3, 3]))

@@ -26,6 +26,8 @@ and messages carry their sender's clock (zero offsets and drifts by default).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import exudyn as exu
 
@@ -156,7 +158,7 @@ class World:
         d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
         for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
             v = p_i - c
-            dist = np.linalg.norm(v)
+            dist = math.sqrt(v.dot(v))                  # np.linalg.norm's arithmetic, without its overhead
             if dist - r <= self.sensor_params.echo_max_range:
                 d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
         return d_obs
