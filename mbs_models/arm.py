@@ -146,13 +146,17 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+_NEXT = np.array([1, 2, 0])
+_PREV = np.array([2, 0, 1])
+
+
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Cross product along the last axis with broadcasting (faster than np.cross)."""
-    out = np.empty(np.broadcast_shapes(u.shape, v.shape))   # (broadcast_arrays cost more than the product)
-    out[..., 0] = u[..., 1] * v[..., 2] - u[..., 2] * v[..., 1]
-    out[..., 1] = u[..., 2] * v[..., 0] - u[..., 0] * v[..., 2]
-    out[..., 2] = u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
-    return out
+    """Cross product along the last axis with broadcasting (faster than np.cross).
+
+    Component c is ``u[c+1] v[c+2] - u[c+2] v[c+1]`` (indices mod 3): four gathers and three array
+    operations, the same products and difference as the component-wise formula.
+    """
+    return u[..., _NEXT] * v[..., _PREV] - u[..., _PREV] * v[..., _NEXT]
 
 
 def _rot_z(psi: float) -> np.ndarray:
@@ -235,27 +239,36 @@ def link_transforms(q, dh: DHTable) -> np.ndarray:
         end-effector pose of eq. (28).
     """
     q = _as_q(q)
-    theta = q + dh.theta_offset
-    ct, st = np.cos(theta), np.sin(theta)
-    ca, sa = np.cos(dh.alpha), np.sin(dh.alpha)
-    A = np.zeros((N_JOINTS, 4, 4))
-    A[:, 0, 0] = ct
-    A[:, 0, 1] = -st * ca
-    A[:, 0, 2] = st * sa
-    A[:, 0, 3] = dh.a * ct
-    A[:, 1, 0] = st
-    A[:, 1, 1] = ct * ca
-    A[:, 1, 2] = -ct * sa
-    A[:, 1, 3] = dh.a * st
-    A[:, 2, 1] = sa
-    A[:, 2, 2] = ca
-    A[:, 2, 3] = dh.d
-    A[:, 3, 3] = 1.0
-    T = np.empty((N_JOINTS + 1, 4, 4))
-    T[0] = np.eye(4)
-    for i in range(N_JOINTS):
-        T[i + 1] = T[i] @ A[i]
-    return T
+    a, d, ca, sa, offset = _dh_floats(dh)
+    # axes x, y, z and origin p of frame i in the base frame; T_i+1 = T_i A_i with
+    # A_i = [[c, -s ca, s sa, a c], [s, c ca, -c sa, a s], [0, sa, ca, d]] applied column by column
+    x0, x1, x2 = 1.0, 0.0, 0.0
+    y0, y1, y2 = 0.0, 1.0, 0.0
+    z0, z1, z2 = 0.0, 0.0, 1.0
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    flat = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    cos, sin = math.cos, math.sin
+    for i, qi in enumerate(q.tolist()):
+        th = qi + offset[i]
+        c, s = cos(th), sin(th)
+        cai, sai, ai, di = ca[i], sa[i], a[i], d[i]
+        u0, u1, u2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s          # Rz: new y before Rx
+        x0, x1, x2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
+        p0, p1, p2 = p0 + di * z0 + ai * x0, p1 + di * z1 + ai * x1, p2 + di * z2 + ai * x2
+        y0, y1, y2, z0, z1, z2 = (u0 * cai + z0 * sai, u1 * cai + z1 * sai, u2 * cai + z2 * sai,
+                                  z0 * cai - u0 * sai, z1 * cai - u1 * sai, z2 * cai - u2 * sai)
+        flat += (x0, y0, z0, p0, x1, y1, z1, p1, x2, y2, z2, p2, 0.0, 0.0, 0.0, 1.0)
+    return np.array(flat).reshape(N_JOINTS + 1, 4, 4)
+
+
+def _dh_floats(dh: DHTable) -> tuple:
+    """The constant rows of ``dh`` as float lists ``(a, d, cos alpha, sin alpha, theta_offset)``, kept on the table."""
+    cached = dh.__dict__.get("_floats")
+    if cached is None:
+        cached = (dh.a.tolist(), dh.d.tolist(), np.cos(dh.alpha).tolist(), np.sin(dh.alpha).tolist(),
+                  dh.theta_offset.tolist())
+        object.__setattr__(dh, "_floats", cached)
+    return cached
 
 
 def forward_kinematics(q, dh: DHTable) -> np.ndarray:
@@ -403,8 +416,52 @@ def manipulability_and_gradient(T: np.ndarray, J: np.ndarray) -> tuple[float, np
         return 0.0, np.zeros(N_JOINTS)
     w = np.sqrt(det)
     B = np.linalg.solve(A, J)  # (J J^T)^-1 J
-    dJ = _jacobian_derivatives(T)
-    return float(w), w * np.einsum("ij,kij->k", B, dJ)
+    return float(w), w * _trace_with_jacobian_derivatives(T, B)
+
+
+def _trace_with_jacobian_derivatives(T: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``g_k = sum_ij B_ij dJ_ij/dq_k`` for k = 1..7 without forming ``dJ`` (:func:`_jacobian_derivatives`).
+
+    With ``a_i``, ``b_i`` the linear and angular rows of column ``i`` of ``B`` and the derivatives
+    of :func:`_jacobian_derivatives`, the scalar triple product turns every term into a product
+    with ``z_k`` or ``z_k x r_k``:
+
+    * ``i <= k`` (only ``p_e`` moves): ``a_i . (z_i x (z_k x r_k)) = (z_k x r_k) . (a_i x z_i)``;
+    * ``i > k``: ``a_i . ((z_k x z_i) x r_i + z_i x (z_k x r_i)) + b_i . (z_k x z_i) = z_k . v_i`` with
+      ``v_i = z_i x (r_i x a_i) + r_i x (a_i x z_i) + z_i x b_i``;
+
+    so ``g_k = (z_k x r_k) . sum_{i<=k} (a_i x z_i) + z_k . sum_{i>k} v_i``: running sums over the
+    joints instead of the 7x7 table of derivative columns (equal to round-off, tests/test_fast_paths.py).
+    """
+    Tl = T[:, :3, 2:].tolist()            # frame i: rows [[z_x, p_x], [z_y, p_y], [z_z, p_z]]
+    Bl = B.T.tolist()                    # column i of B: [a_i, b_i]
+    pe0, pe1, pe2 = Tl[7][0][1], Tl[7][1][1], Tl[7][2][1]
+    first, v = [], []
+    s0 = s1 = s2 = 0.0
+    for i in range(N_JOINTS):            # plain floats: 7 joints of 3-vectors cost less than array calls
+        f = Tl[i]
+        z0, z1, z2 = f[0][0], f[1][0], f[2][0]
+        r0, r1, r2 = pe0 - f[0][1], pe1 - f[1][1], pe2 - f[2][1]
+        a0, a1, a2, b0, b1, b2 = Bl[i]
+        c0, c1, c2 = a1 * z2 - a2 * z1, a2 * z0 - a0 * z2, a0 * z1 - a1 * z0          # a_i x z_i
+        s0 += c0
+        s1 += c1
+        s2 += c2                                                                     # sum over i <= k
+        zr0, zr1, zr2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0       # z_k x r_k
+        first.append((zr0 * s0 + zr1 * s1 + zr2 * s2, z0, z1, z2))
+        ra0, ra1, ra2 = r1 * a2 - r2 * a1, r2 * a0 - r0 * a2, r0 * a1 - r1 * a0       # r_i x a_i
+        v.append((z1 * ra2 - z2 * ra1 + r1 * c2 - r2 * c1 + z1 * b2 - z2 * b1,
+                  z2 * ra0 - z0 * ra2 + r2 * c0 - r0 * c2 + z2 * b0 - z0 * b2,
+                  z0 * ra1 - z1 * ra0 + r0 * c1 - r1 * c0 + z0 * b1 - z1 * b0))
+    g = [0.0] * N_JOINTS
+    V0 = V1 = V2 = 0.0                                                               # sum over i > k
+    for k in range(N_JOINTS - 1, -1, -1):
+        t, z0, z1, z2 = first[k]
+        g[k] = t + z0 * V0 + z1 * V1 + z2 * V2
+        V0 += v[k][0]
+        V1 += v[k][1]
+        V2 += v[k][2]
+    return np.array(g)
 
 
 def damped_pseudoinverse(J, k: float) -> np.ndarray:

@@ -27,6 +27,7 @@ implemented and the difference noted here):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,7 @@ import numpy as np
 from mbs_models import arm as arm_kin
 
 
-def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp) -> tuple[np.ndarray, np.ndarray]:
+def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp, T_base_ee=None) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 16: the vehicle's position in the object frame and the rotation R_ov.
 
     Parameters
@@ -43,21 +44,28 @@ def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp) -> tuple[np.n
     dh : mbs_models.arm.DHTable.
     T_vehicle_base : (4,4) arm base in the vehicle frame (d_V^V and its rotation).
     T_object_grasp : (4,4) end-effector (grasp) frame in the object frame (d_cp^obj, known).
+    T_base_ee : (4,4), optional; ``forward_kinematics(q, dh)`` if the caller already has it.
 
     Returns
     -------
     eta_ov : (3,) vehicle frame origin in the object frame [m].
     R_ov : (3,3) vehicle to object rotation.
     """
-    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    if T_base_ee is None:
+        T_base_ee = arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    T_ve = T_vehicle_base @ T_base_ee
     R_ov = T_object_grasp[:3, :3] @ T_ve[:3, :3].T
     eta_ov = T_object_grasp[:3, 3] - R_ov @ T_ve[:3, 3]
     return eta_ov, R_ov
 
 
-def end_effector_in_vehicle_frame(q, dh, T_vehicle_base) -> np.ndarray:
-    """Eq. 21 inner term: end-effector position in the vehicle frame, d_V^V + R_vb d_DK [m]."""
-    T_ve = T_vehicle_base @ arm_kin.forward_kinematics(np.asarray(q, float), dh)
+def end_effector_in_vehicle_frame(q, dh, T_vehicle_base, T_base_ee=None) -> np.ndarray:
+    """Eq. 21 inner term: end-effector position in the vehicle frame, d_V^V + R_vb d_DK [m].
+
+    ``T_base_ee``: ``forward_kinematics(q, dh)`` if the caller already has it."""
+    if T_base_ee is None:
+        T_base_ee = arm_kin.forward_kinematics(np.asarray(q, float), dh)
+    T_ve = T_vehicle_base @ T_base_ee
     return T_ve[:3, 3].copy()
 
 
@@ -175,6 +183,17 @@ class PositionPropagator:
         return np.array([self.x[0, 0], self.x[1, 0], self.z])
 
 
+def _dist(a, b) -> float:
+    """Distance of two 3-vectors of floats."""
+    x, y, z = a[0] - b[0], a[1] - b[1], a[2] - b[2]
+    return math.sqrt(x * x + y * y + z * z)
+
+
+def _nearest(points):
+    """The point (3 floats) nearest to the origin, the first of equal ones."""
+    return min(points, key=lambda p: p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+
+
 class ObstacleTracker:
     """Association of unlabelled echosounder returns with obstacle tracks (input of eq. 22).
 
@@ -213,20 +232,22 @@ class ObstacleTracker:
         (n_tracks, 3) vehicle -> nearest echo point of each track, NaN for a free row.
         """
         pts = np.asarray(returns_world, float).reshape(-1, 3)
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        pts = pts[np.isfinite(pts).all(axis=1)].tolist()
         n = len(self.tracks)
-        groups: list[list[np.ndarray]] = [[] for _ in range(n)]
-        live = [k for k in range(n) if np.all(np.isfinite(self.tracks[k]))]
-        fresh: list[list[np.ndarray]] = []
-        for q in pts:
+        gate = self.gate
+        tracks = self.tracks.tolist()
+        live = [k for k in range(n) if all(math.isfinite(x) for x in tracks[k])]
+        groups: list[list[list[float]]] = [[] for _ in range(n)]
+        fresh: list[list[list[float]]] = []
+        for q in pts:               # plain floats: a few dozen returns and tracks per period
             if live:
-                d = [float(np.linalg.norm(q - self.tracks[k])) for k in live]
-                j = int(np.argmin(d))
-                if d[j] < self.gate:
+                d = [_dist(q, tracks[k]) for k in live]
+                j = min(range(len(d)), key=d.__getitem__)      # first of equal minima, as argmin
+                if d[j] < gate:
                     groups[live[j]].append(q)
                     continue
             for g in fresh:
-                if np.linalg.norm(q - g[0]) < self.gate:
+                if _dist(q, g[0]) < gate:
                     g.append(q)
                     break
             else:
@@ -234,11 +255,9 @@ class ObstacleTracker:
         new = np.full_like(self.tracks, np.nan)
         for k in range(n):
             if groups[k]:
-                g = np.array(groups[k])
-                new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+                new[k] = _nearest(groups[k])
         free = [k for k in range(n) if not np.all(np.isfinite(new[k]))]
         for g, k in zip(fresh, free):
-            g = np.array(g)
-            new[k] = g[int(np.argmin(np.linalg.norm(g, axis=1)))]
+            new[k] = _nearest(g)
         self.tracks = new
         return new.copy()

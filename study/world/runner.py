@@ -7,6 +7,7 @@ speed) stops with a message naming the time and the cause and keeps the results 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -102,47 +103,67 @@ def columns(n_vehicles: int, n_obstacles: int) -> list[str]:
     return cols
 
 
+def _row_keys(world: World) -> dict:
+    """Column names of one row, grouped as :func:`_row` fills them (built once per world)."""
+    keys = getattr(world, "_row_keys", None)
+    if keys is not None:
+        return keys
+    n, m = world.n, len(world.obstacle_radii)
+    forces = [name for name in list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["total"]]
+    keys = {"pose": [[f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
+            "obj": [f"obj_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")],
+            "forces": [[f"v{i}_f_{name}_{c}" for name in forces for c in "xyz"] for i in range(1, n + 1)],
+            "est": [[f"v{i}_est_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
+            "dobs": [[f"v{i}_dobs{k + 1}_err" for k in range(m)] for i in range(1, n + 1)]}
+    world._row_keys = keys
+    return keys
+
+
+def _norm(v) -> float:
+    """Euclidean norm of a 3-vector: ``np.linalg.norm``'s own arithmetic (sqrt of the dot product)."""
+    return math.sqrt(v.dot(v))
+
+
 def _row(world: World, t: float, truth: dict) -> dict:
+    """One time-series row (the columns of :func:`columns`) from the truth and the agents' outputs."""
     n = world.n
+    keys = _row_keys(world)
     row = {"t": t}
+    poses = truth["poses"]
     for i in range(n):
-        T = truth["poses"][i]
-        r, pch, y = rotation_to_rpy(T[:3, :3])
-        row.update({f"v{i+1}_x": T[0, 3], f"v{i+1}_y": T[1, 3], f"v{i+1}_z": T[2, 3],
-                    f"v{i+1}_roll": r, f"v{i+1}_pitch": pch, f"v{i+1}_yaw": y})
+        T = poses[i]
+        row.update(zip(keys["pose"][i], (T[0, 3], T[1, 3], T[2, 3], *rotation_to_rpy(T[:3, :3]).tolist())))
     To = truth["object"]
-    r, pch, y = rotation_to_rpy(To[:3, :3])
-    row.update({"obj_x": To[0, 3], "obj_y": To[1, 3], "obj_z": To[2, 3], "obj_roll": r, "obj_pitch": pch, "obj_yaw": y})
+    row.update(zip(keys["obj"], (To[0, 3], To[1, 3], To[2, 3], *rotation_to_rpy(To[:3, :3]).tolist())))
     gd = world.scenario.trajectory(t)
     row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
+    grasp = world.model.grasp_load_norms().tolist()       # force and torque of each weld
+    scanning = getattr(world, "scanning", False)
+    n_obs = len(world.obstacle_radii)
     for i, out in enumerate(world.outputs):
-        for name, vec in out.forces.as_dict().items():
-            if name == "object_environment":
-                continue
-            for c, v in zip("xyz", vec):
-                row[f"v{i+1}_f_{name}_{c}"] = v
-        for c, v in zip("xyz", out.position_est):
-            row[f"v{i+1}_est_{c}"] = v
-        for c, v in zip(("roll", "pitch", "yaw"), rotation_to_rpy(out.R_est)):
-            row[f"v{i+1}_est_{c}"] = v
-        p_i = truth["poses"][i][:3, 3]
-        errs = [np.linalg.norm(d - (p_i - truth["poses"][j][:3, 3])) for j, d in out.d_neighbours.items()]
-        row[f"v{i+1}_dnb_err"] = max(errs) if errs else np.nan
-        row[f"v{i+1}_dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
-        row[f"v{i+1}_dee_err"] = float(np.linalg.norm(out.d_ee - (p_i - truth["ee"][i][:3, 3])))
-        ideal = world.ideal_distances(truth, i, t)
-        for k in range(len(world.obstacle_radii)):
-            if getattr(world, "scanning", False):
+        f = out.forces
+        stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f.obstacles.ravel(), f.total])
+        row.update(zip(keys["forces"][i], stacked.tolist()))
+        row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
+        v = f"v{i+1}_"
+        p_i = poses[i][:3, 3]
+        errs = [_norm(d - (p_i - poses[j][:3, 3])) for j, d in out.d_neighbours.items()]
+        row[v + "dnb_err"] = max(errs) if errs else np.nan
+        row[v + "dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
+        row[v + "dee_err"] = _norm(out.d_ee - (p_i - truth["ee"][i][:3, 3]))
+        if n_obs:
+            ideal = world.ideal_obstacle_vectors(p_i)
+            if scanning:
                 # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
-                errs_k = np.linalg.norm(out.d_obstacles - ideal.d_obstacles[k], axis=1)
-                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.nanmin(errs_k)) if np.any(np.isfinite(errs_k)) else np.nan
+                errs = np.sqrt(np.square(out.d_obstacles[None, :, :] - ideal[:, None, :]).sum(axis=2))
+                errs = np.where(np.isnan(errs), np.inf, errs).min(axis=1)      # nanmin over the tracks
+                errs = np.where(np.isinf(errs), np.nan, errs)
             else:
-                row[f"v{i+1}_dobs{k + 1}_err"] = float(np.linalg.norm(out.d_obstacles[k] - ideal.d_obstacles[k]))
-        row[f"v{i+1}_saturated"] = float(out.saturated)
-        row[f"v{i+1}_thrust_max"] = float(np.max(np.abs(out.thrust)))
-        weld = world.model.grasp_joints[i]
-        row[f"v{i+1}_grasp_force"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.ForceLocal)))
-        row[f"v{i+1}_grasp_torque"] = float(np.linalg.norm(world.model.mbs.GetObjectOutput(weld, OVT.TorqueLocal)))
+                errs = np.sqrt(np.square(out.d_obstacles - ideal).sum(axis=1))
+            row.update(zip(keys["dobs"][i], errs.tolist()))
+        row[v + "saturated"] = float(out.saturated)
+        row[v + "thrust_max"] = float(np.max(np.abs(out.thrust)))
+        row[v + "grasp_force"], row[v + "grasp_torque"] = grasp[i]
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
     row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])
@@ -259,7 +280,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
         if progress:
             print(file=sys.stderr)
         result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
-                           bandwidth=world.network.bandwidth(t_end), failure=None,
+                           bandwidth=_bandwidth(world, t_end), failure=None,
                            simulated_time=t_end, wall_time=time.perf_counter() - wall0, world=world)
         result.failure = f"interrupted by Ctrl-C at t = {t_end:.2f} s"
         raise exits.Interrupted(result.failure, result=result)
@@ -274,13 +295,22 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     if progress:
         print(file=sys.stderr)
     result = RunResult(scenario=sc, timeseries=rec.frame(), network_log=world.network.log_frame(),
-                       bandwidth=world.network.bandwidth(t_end), failure=state["failure"],
+                       bandwidth=_bandwidth(world, t_end), failure=state["failure"],
                        simulated_time=t_end, wall_time=wall, world=world)
     if solver_log.strip() and result.failure is None:
         print(solver_log.rstrip(), file=sys.stderr)   # the solver's own warnings, if any
     if result.failure and raise_on_failure:
         raise SimulationDiverged(result.failure, result)
     return result
+
+
+def _bandwidth(world, t_end: float) -> dict:
+    """Acoustic load over the run; an empty window (a run stopped at t = 0) carries none."""
+    if t_end > 0:
+        return world.network.bandwidth(t_end)
+    from study.parameters.network import SURFACE
+    from study.world.channel import Bandwidth
+    return {k: Bandwidth(0.0, 0.0) for k in [*range(world.n), SURFACE]}
 
 
 def _one_line(exc: BaseException) -> str:

@@ -26,6 +26,8 @@ and messages carry their sender's clock (zero offsets and drifts by default).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import exudyn as exu
 
@@ -136,29 +138,30 @@ class World:
     def read_truth(self) -> dict:
         """True state of every vehicle and of the object at the current solver state."""
         m = self.model
-        mbs = m.mbs
-        poses = [m.vehicle_pose(i) for i in range(self.n)]
-        acc = [np.array(mbs.GetNodeOutput(v.node, OVT.Acceleration)) for v in m.vehicles]
-        vel = [np.array(mbs.GetNodeOutput(v.node, OVT.Velocity)) for v in m.vehicles]
-        omega = [np.array(mbs.GetObjectOutputBody(v.body, OVT.AngularVelocityLocal, [0, 0, 0])) for v in m.vehicles]
-        q = [np.array([mbs.GetObjectOutput(s, OVT.Rotation) for s in a.servos]) - m.dh.theta_offset for a in m.arms]
-        ee = [m.end_effector_pose(i) for i in range(self.n)]
-        return {"poses": poses, "acc": acc, "vel": vel, "omega": omega, "q": q, "ee": ee,
-                "object": m.body_pose(m.object_body)}
+        s = m.kinematic_state()          # one read of the coordinates (Model.kinematic_state)
+        q = s["theta"] - m.dh.theta_offset
+        return {"poses": list(s["vehicle_T"]), "acc": list(s["vehicle_acc"]), "vel": list(s["vehicle_vel"]),
+                "omega": list(s["vehicle_omega"]), "q": list(q), "ee": list(s["ee_T"]), "object": s["object_T"]}
 
     def ideal_distances(self, truth, i, t) -> IdealDistances:
         """True distance vectors of Table 4 for vehicle i (the ``estimation='ideal'`` input)."""
         p_i = truth["poses"][i][:3, 3]
         others = np.array([truth["poses"][j][:3, 3] for j in range(self.n) if j != i]).reshape(-1, 3)
-        d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
-        for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
-            v = p_i - c
-            dist = np.linalg.norm(v)
-            if dist - r <= self.sensor_params.echo_max_range:
-                d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
+        d_obs = self.ideal_obstacle_vectors(p_i)
         return IdealDistances(R_wv=truth["poses"][i][:3, :3], d_swarm=p_i - self.scenario.trajectory(t),
                               d_neighbours=p_i[None, :] - others, d_ee=p_i - truth["ee"][i][:3, 3],
                               d_obstacles=d_obs)
+
+    def ideal_obstacle_vectors(self, p_i) -> np.ndarray:
+        """True vectors obstacle surface point -> vehicle at position ``p_i`` (rows; NaN beyond the
+        echosounder's range), the ``d_obstacles`` of :meth:`ideal_distances`."""
+        d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
+        for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
+            v = p_i - c
+            dist = math.sqrt(v.dot(v))                  # np.linalg.norm's arithmetic, without its overhead
+            if dist - r <= self.sensor_params.echo_max_range:
+                d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
+        return d_obs
 
     # -- one control period -------------------------------------------------------------
     def control_step(self, t: float, truth: dict) -> None:
