@@ -58,6 +58,13 @@ def atomic_write_json(path: Path, obj, indent: int | None = 2) -> None:
     atomic_write_bytes(path, (json.dumps(_clean(obj), indent=indent, default=str) + "\n").encode())
 
 
+def _text(v):
+    """A factor value as text for a mixed column; a factor at its base value (None or NaN) stays None."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return None
+    return str(v)
+
+
 class Store:
     """The results folder of one study."""
 
@@ -119,7 +126,7 @@ class Store:
         df = pd.DataFrame(rows)
         for f in spec.factors:                     # mixed None/number/bool columns: keep them readable
             if df[f.name].map(lambda v: isinstance(v, (str, bool))).any():
-                df[f.name] = df[f.name].map(lambda v: None if v is None else str(v))
+                df[f.name] = df[f.name].map(_text)
         return df
 
     def write_table(self, df: pd.DataFrame) -> None:
