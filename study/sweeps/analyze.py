@@ -252,7 +252,8 @@ def oat(df, summary, rows, figs, out, notes):
             if math.isfinite(base_v):                     # the bar spans the base case too
                 lo_b, hi_b = min(lo_b, base_v), max(hi_b, base_v)
             levels = f"{_fmt(order[0])} .. {_fmt(order[-1])}" if len(order) > 1 else f"base .. {_fmt(order[0])}"
-            bars.append((f["name"], lo_b, hi_b, levels, f.get("unit", "")))
+            unit = f.get("unit", "") or ""
+            bars.append((f["name"], lo_b, hi_b, levels, "" if unit == "1" else unit))   # "1": dimensionless
         if not bars:
             continue
         bars.sort(key=lambda b: b[2] - b[1])
