@@ -194,3 +194,16 @@ def test_kinematic_state_from_coordinates_matches_the_output_calls(params):
                                               np.linalg.norm(mbs.GetObjectOutput(w, OVT.TorqueLocal))], rtol=1e-12)
     assert loads.min() > 1.0, "the welds carry the object: the comparison is not vacuous"
     assert np.abs(s["vehicle_vel"]).max() > 1e-6, "the vehicles move: the comparison is not vacuous"
+
+
+@pytest.mark.parametrize("n, m", [(4, 2), (6, 0), (8, 3)])
+def test_row_key_table_names_time_series_columns_once(n, m):
+    """The per-world key table of the recorded row names existing columns, each at most once."""
+    from types import SimpleNamespace
+    from study.world.runner import _row_keys, columns
+    keys = _row_keys(SimpleNamespace(n=n, obstacle_radii=np.ones(m)))
+    flat = list(keys["obj"]) + [k for group in ("pose", "forces", "est", "dobs") for per in keys[group] for k in per]
+    assert len(flat) == len(set(flat)), "a column named twice"
+    missing = set(flat) - set(columns(n, m))
+    assert not missing, f"keys that are not columns: {sorted(missing)[:5]}"
+    assert len(keys["forces"]) == n and len(keys["forces"][0]) == 3 * (5 + m + 1)

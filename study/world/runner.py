@@ -82,7 +82,7 @@ def _row_keys(world: World) -> dict:
     if keys is not None:
         return keys
     n, m = world.n, len(world.obstacle_radii)
-    forces = [name for name in list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["total"]]
+    forces = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["total"]
     keys = {"pose": [[f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
             "obj": [f"obj_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")],
             "forces": [[f"v{i}_f_{name}_{c}" for name in forces for c in "xyz"] for i in range(1, n + 1)],
