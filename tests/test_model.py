@@ -118,7 +118,10 @@ def test_free_floating_momentum_and_centre_of_mass_constant_under_joint_torques(
     for i in range(4):
         q = model.initial[i].q + rng.uniform(-0.3, 0.3, 7)
         model.set_joint_references(i, q, torque=rng.uniform(-20, 20, 7))
-    exu.SolveDynamic(model.mbs, model.simulation_settings(2.0))
+    # At 10 ms: a step of up to 0.3 rad in every servo reference with no fluid damping is far harsher
+    # than the mission; at the project's 0.1 s the Newton iteration fails in the first step (measured
+    # with Exudyn 1.13.6; 0.05 s and 0.02 s complete), so this conservation check keeps its own step.
+    exu.SolveDynamic(model.mbs, model.simulation_settings(2.0, 0.01))
     P1, C1, _ = _momentum_and_com(model)
     moved = max(np.linalg.norm(model.vehicle_pose(i)[:3, 3] - model.initial[i].T_world_vehicle[:3, 3]) for i in range(4))
     assert moved > 1e-3, f"vehicles moved only {moved:.2e} m: internal torques had no effect, test vacuous"
