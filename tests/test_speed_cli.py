@@ -67,9 +67,9 @@ def test_every_metric_has_an_agreement_tolerance():
     import re
     import study.analysis.metrics
     names = set(re.findall(r'm\["([a-z0-9_]+)"\] = ', Path(study.analysis.metrics.__file__).read_text(encoding="utf-8")))
-    assert len(names) > 15, f"found only {sorted(names)} in study/metrics.py: pattern out of date"
+    assert len(names) > 15, f"found only {sorted(names)} in study/analysis/metrics.py: pattern out of date"
     missing = sorted(n for n in names if n not in tol.METRIC_AGREEMENT and n not in tol.FLAG_METRICS)
-    assert not missing, f"metrics without an agreement tolerance in study/tolerances.py: {missing}"
+    assert not missing, f"metrics without an agreement tolerance in study/analysis/tolerances.py: {missing}"
 
 
 def test_stepcheck_folder_is_the_evidence_only_for_the_full_paper_check(reports_dir):

@@ -100,9 +100,9 @@ NOT_MODELLED = (
     ("Gripper", "Rigid weld between end-effector and object, as the paper assumes (sec. 3.1); no gripper "
      "dynamics or slip.", "mbs_models/system.py (ObjectJointGeneric, 6 locked axes)"),
     ("Contact", "No contact between bodies, obstacles or the object: avoidance comes only from the potentials; "
-     "clearances are measured afterwards from the time series.", "study/metrics.py"),
+     "clearances are measured afterwards from the time series.", "study/analysis/metrics.py"),
     ("Object-environment potential", "The optional V_obj-e of sec. 2.1.4 is implemented but switched off, as "
-     "in the paper's simulations.", "study/potentials.py (object_environment=None)"),
+     "in the paper's simulations.", "study/vehicle/potentials.py (object_environment=None)"),
     ("Sea state and currents", "No waves; the water current is zero in the scenarios (constant currents are "
      "supported).", "params/environment.csv"),
     ("Acoustic channel", "Delays from distance, sound speed, processing time and bit rate; no multipath; the "
@@ -912,7 +912,7 @@ def _scenario_section(doc: _Doc, data: ReportData, figdir: Path):
         rows.append([f"obstacle {k}", f"sphere at {list(map(float, o.centre))} m, radius {o.radius:g} m"])
     doc.table("Scenario", ["item", "value"], rows, (40, 130), size=8)
     doc.heading("Reproduced figures", level=1)
-    doc.para("Every figure below is drawn by study/figures.py from the stored time series of the paper run and "
+    doc.para("Every figure below is drawn by study/analysis/figures.py from the stored time series of the paper run and "
              "embedded as vector graphics; the figure numbers are the paper's.")
     for f in draw_paper_figures(data, figdir):
         n = f["number"]
@@ -924,7 +924,7 @@ def _claims_section(doc: _Doc, data: ReportData) -> list:
     rows = claims_mod.evaluate(data.metrics, data.parameters)
     n_pass = sum(r.passed is True for r in rows)
     doc.para(f"Each row compares a metric of reports/paper/metrics.json with its threshold, by the code of "
-             f"study/claims.py that tests/test_paper.py also asserts. {n_pass} of {len(rows)} rows pass.")
+             f"study/analysis/claims.py that tests/test_paper.py also asserts. {n_pass} of {len(rows)} rows pass.")
     body = [[r.claim, r.metric, claim_value_text(r) if r.value is not None else "not stored",
              f"{r.comparison} {_fmt(r.threshold, 4)}" if r.threshold is not None else "-", r.status] for r in rows]
     doc.table("Claims, metrics and thresholds", ["claim", "metric", "value", "threshold", "result"], body,

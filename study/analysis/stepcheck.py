@@ -159,7 +159,7 @@ def run(scenario="paper", step: float | None = None, duration: float | None = No
             if tol_value is None:
                 row["tolerance"] = None
                 row["passed"] = False
-                row["reason"] = "no agreement tolerance defined for this metric (study/tolerances.py)"
+                row["reason"] = "no agreement tolerance defined for this metric (study/analysis/tolerances.py)"
             else:
                 row["tolerance"] = tol_value
                 row["passed"] = all(row[lab] <= tol_value for lab in labels[1:])
