@@ -286,7 +286,17 @@ def grid(df, summary, rows, figs, out, notes):
     for metric in summary["metrics"]:
         if len(numeric) >= 2:
             fx, fy = numeric[0], numeric[1]
-            panels = [(None, ok)] if not other else [(v, ok[ok[other[0]["name"]] == v]) for v in ok[other[0]["name"]].unique()]
+            grid_ok, held = ok, []
+            for f in numeric[2:]:              # further numeric factors: at their paper value when it was run
+                pv = f.get("paper")
+                if isinstance(pv, (int, float)) and not isinstance(pv, bool) and np.isclose(
+                        grid_ok[f["name"]].astype(float), float(pv)).any():
+                    grid_ok = grid_ok[np.isclose(grid_ok[f["name"]].astype(float), float(pv))]
+                    held.append(f"{f['name']} = {_fmt(pv)} (paper)")
+                else:
+                    held.append(f"mean over {f['name']}")
+            panels = [(None, grid_ok)] if not other else [(v, grid_ok[grid_ok[other[0]["name"]] == v])
+                                                          for v in grid_ok[other[0]["name"]].unique()]
             fig = Figure(figsize=(5.2 * len(panels), 4.4))
             vmin, vmax = float(ok[metric].min()), float(ok[metric].max())
             for k, (val, sub) in enumerate(panels):
@@ -299,7 +309,9 @@ def grid(df, summary, rows, figs, out, notes):
                     for j in range(piv.shape[1]):
                         v = piv.iat[i, j]
                         if np.isfinite(v):
-                            ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=6, color="w")
+                            bright = vmax > vmin and (v - vmin) / (vmax - vmin) > 0.6   # viridis is light there
+                            ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=7,
+                                    color="k" if bright else "w", zorder=3)
                 for f, axis in ((fx, "x"), (fy, "y")):
                     pv = f.get("paper")
                     vals = list(piv.columns if axis == "x" else piv.index)
@@ -313,9 +325,11 @@ def grid(df, summary, rows, figs, out, notes):
                     rows.append((metric, f"{fy['name']}={_fmt(a)}, {fx['name']}={_fmt(b)}"
                                  + (f", {other[0]['name']}={val}" if val is not None else ""), "mean", float(v)))
             fig.colorbar(im, ax=fig.axes, label=metric, shrink=0.85)
-            fig.suptitle(f"{metric} over {fx['name']} and {fy['name']} (red dashed: paper value)", fontsize=10)
+            fig.suptitle(f"{metric} over {fx['name']} and {fy['name']}" + (f", {', '.join(held)}" if held else "")
+                         + " (red dashed: paper value)", fontsize=10)
             _save(fig, out, f"heatmap_{_stem(metric)}", figs,
                   f"{metric} (mean over seeds) over the grid of {fx['name']} and {fy['name']}"
+                  + (f" ({', '.join(held)})" if held else "")
                   + (f", one panel per {other[0]['name']}" if other else "") + "; dashed red lines: the paper's values.")
         elif multi:
             f = multi[0]

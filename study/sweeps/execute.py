@@ -250,7 +250,11 @@ def execute(todo: list[dict], runner, store: Store, commit: str, fn=None, on_don
         single = fn
         fn = _Single(single)
     deaths: dict[str, int] = {}
+    suspects: set[str] = set()
     running: dict = {}
+
+    def _suspect(group) -> bool:
+        return any(c["case_id"] in suspects for c in group)
     counts = {"ran": 0, "done": 0, "failed": 0}
     bar = _bar(len(todo), progress, desc)
     depth = max(1, runner.workers) * 4
@@ -271,6 +275,9 @@ def execute(todo: list[dict], runner, store: Store, commit: str, fn=None, on_don
         with _SigTerm():
             while queue or running:
                 while queue and len(running) < depth:
+                    # a case present when a worker died runs alone: a second death is then its own
+                    if running and (_suspect(queue[0]) or any(_suspect(g) for g in running.values())):
+                        break
                     group = queue.pop(0)
                     running[runner.submit(fn, group)] = group
                 broken = False
@@ -288,18 +295,22 @@ def execute(todo: list[dict], runner, store: Store, commit: str, fn=None, on_don
                     for case, rec in zip(group, recs):
                         _finish(case, rec)
                 if broken:
-                    # the pool broke (a worker died): its cases run again, at the back of the queue so that
-                    # they meet other neighbours; a case present at MAX_WORKER_DEATHS deaths is recorded failed
+                    # the pool broke (a worker died). With several cases in flight the culprit is unknown:
+                    # each becomes a suspect and runs again alone, one per task. A case that was alone when
+                    # a worker died killed it: it runs again up to MAX_WORKER_DEATHS deaths, then is recorded
+                    # failed. (Counting every case present at a death let an innocent neighbour of a
+                    # crashing case reach the limit too.)
+                    alone = len(running) == 1 and len(next(iter(running.values()))) == 1
                     for fut in list(running):
                         group = running.pop(fut)
-                        for case in group:
-                            deaths[case["case_id"]] = deaths.get(case["case_id"], 0) + 1
-                        if len(group) > 1:                # find the culprit: its cases one per task
-                            queue.extend([c] for c in group)
+                        if not alone:
+                            suspects.update(c["case_id"] for c in group)
+                            queue[:0] = [[c] for c in group]
                             continue
                         case = group[0]
+                        deaths[case["case_id"]] = deaths.get(case["case_id"], 0) + 1
                         if deaths[case["case_id"]] < MAX_WORKER_DEATHS:
-                            queue.append(group)
+                            queue.insert(0, group)
                         else:
                             _finish(case, {"case_id": case["case_id"], "status": "failed", "metrics": {},
                                            "failure": f"worker process died {MAX_WORKER_DEATHS} times while "
