@@ -8,6 +8,8 @@ with it, since this 2-core machine is shared.
 from __future__ import annotations
 
 import argparse
+import shlex
+import sys
 import os
 import tempfile
 import time
@@ -15,13 +17,13 @@ from dataclasses import replace
 from pathlib import Path
 
 from study import paths
-from study.outputs import command_line, write_json_atomic
+from study.outputs import write_json_atomic
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m study.sweeps.bench", description=__doc__.split("\n")[0])
-    ap.add_argument("--cases", type=int, default=8, help="cases per run (default 8: with fewer, the one-off start of "
-                                                         "each worker process weighs on a 2-worker run)")
+    ap.add_argument("--cases", type=int, default=16, help="cases per run (default 16: with fewer, the one-off start of "
+                                                          "the worker processes, about 2 s, weighs on the 2-worker run)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds per case (default: smoke's)")
     args = ap.parse_args(argv)
     from study.sweeps.execute import sweep
@@ -45,7 +47,7 @@ def main(argv=None) -> int:
     out["speedup_2_vs_1"] = r
     print(f"throughput 2 workers / 1 worker = {r:.2f} (target >= 1.8)")
     out["completed"] = True
-    out["command"] = command_line()
+    out["command"] = "python -m study.sweeps.bench " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     dest = paths.REPORTS_DIR / "bench" / "sweeps.json"
     dest.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(dest, out)
