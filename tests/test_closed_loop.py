@@ -77,3 +77,12 @@ def test_ideal_estimation_mode_runs_on_true_distance_vectors(params):
     agent = r.world.agents[0]
     assert agent.k.mode == "ideal", "scenario estimation mode must reach the agents"
     assert r.timeseries.grasp_violation.max() < 1e-8
+    # the recorded estimates are what the controller used, the true vectors: their errors vanish
+    # (to rounding), instead of showing the decentralized estimator that ran beside them unused
+    ts = r.timeseries
+    for i in range(1, r.world.n + 1):
+        for col in (f"v{i}_dnb_err", f"v{i}_dee_err"):
+            assert ts[col].abs().max() < 1e-9, f"ideal mode: {col} must be zero, got {ts[col].abs().max():.3g} m"
+        perr = np.hypot(np.hypot(ts[f"v{i}_est_x"] - ts[f"v{i}_x"], ts[f"v{i}_est_y"] - ts[f"v{i}_y"]),
+                        ts[f"v{i}_est_z"] - ts[f"v{i}_z"]).max()
+        assert perr < 1e-9, f"ideal mode: world-position error of vehicle {i} must be zero, got {perr:.3g} m"

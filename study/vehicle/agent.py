@@ -94,6 +94,8 @@ class IdealDistances:
     d_neighbours: np.ndarray
     d_ee: np.ndarray
     d_obstacles: np.ndarray          #: rows obstacle surface point -> vehicle (NaN: not in range)
+    position: np.ndarray | None = None   #: true world position of the vehicle
+    neighbours: tuple = ()           #: vehicle indices of the rows of ``d_neighbours``
 
 
 @dataclass(frozen=True)
@@ -266,6 +268,13 @@ class VehicleAgent:
         S, achieved = self._alloc.allocate(wrench)
         self._saturated = bool(self._alloc.saturated)
         q_ref, _ = self._arm_ctrl.step(r.q, self._T_des)
+        if k.mode == "ideal" and r.ideal is not None:
+            # report what the controller used, the true vectors, not the estimator that ran beside it
+            # unused: the estimation errors of an ideal run are then zero, as ideal estimation means
+            d_nb = dict(zip(r.ideal.neighbours, d_neighbours))
+            R_wv = R_use
+            if r.ideal.position is not None:
+                position = np.asarray(r.ideal.position, float)
         return AgentOutput(thrust=S, q_ref=q_ref, wrench=achieved, saturated=self._saturated, forces=forces,
                            R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb,
                            d_ee=np.asarray(d_ee, float), d_obstacles=d_obs_est)

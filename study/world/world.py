@@ -146,11 +146,12 @@ class World:
     def ideal_distances(self, truth, i, t) -> IdealDistances:
         """True distance vectors of Table 4 for vehicle i (the ``estimation='ideal'`` input)."""
         p_i = truth["poses"][i][:3, 3]
-        others = np.array([truth["poses"][j][:3, 3] for j in range(self.n) if j != i]).reshape(-1, 3)
+        idx = tuple(j for j in range(self.n) if j != i)
+        others = np.array([truth["poses"][j][:3, 3] for j in idx]).reshape(-1, 3)
         d_obs = self.ideal_obstacle_vectors(p_i)
         return IdealDistances(R_wv=truth["poses"][i][:3, :3], d_swarm=p_i - self.scenario.trajectory(t),
                               d_neighbours=p_i[None, :] - others, d_ee=p_i - truth["ee"][i][:3, 3],
-                              d_obstacles=d_obs)
+                              d_obstacles=d_obs, position=p_i.copy(), neighbours=idx)
 
     def ideal_obstacle_vectors(self, p_i) -> np.ndarray:
         """True vectors obstacle surface point -> vehicle at position ``p_i`` (rows; NaN beyond the
