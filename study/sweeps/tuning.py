@@ -306,7 +306,7 @@ def _best_vs_paper_figure(store, figs, out, notes) -> None:
         return
     info = json.loads((folder / "summary.json").read_text())
     runs = info.get("runs") or info.get("info", {}).get("runs") or {}
-    fig = Figure(figsize=(7.0, 4.2))
+    fig = Figure(figsize=(7.0, 3.6))
     ax = fig.add_subplot()
     styles = {"paper": ("0.45", "--"), "best": ("C3", "-")}
     for label in ("paper", "best"):
@@ -328,8 +328,10 @@ def _best_vs_paper_figure(store, figs, out, notes) -> None:
     ax.set_xlabel("x (north) [m]")
     ax.set_ylabel("y (east) [m]")
     ax.set_title("Paper scenario: best gains found beside Tables 1-3")
-    ax.legend(fontsize=7, loc="best")
-    fig.tight_layout()
+    # below the axes: inside them the legend covers an obstacle or the paths (a 520 s path fills the box)
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=2, frameon=False)
+    fig.tight_layout(rect=(0.0, 0.12, 1.0, 1.0))
     from study.sweeps.analyze import _save
     _save(fig, out, "tuning_best_vs_paper", figs,
           "Top view of the paper scenario run with the paper's gains (grey, dashed) and with the best feasible "
