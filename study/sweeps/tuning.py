@@ -47,6 +47,13 @@ def cost_and_violations(spec_design_objective, spec_design_constraints, metrics:
     return cost, viol
 
 
+def score(objective, constraints, metrics: dict) -> tuple[float, bool]:
+    """(cost, feasible) of one record: feasible when its cost is finite and no constraint is violated
+    (:func:`cost_and_violations`); the one rule by which the analysis and the rerun pick the best trial."""
+    cost, viol = cost_and_violations(objective, constraints, metrics)
+    return cost, math.isfinite(cost) and all(v == 0 for v in viol)
+
+
 def paper_point(spec) -> dict:
     """The factors' paper values (``paper = ...`` of each factor), or {} when a factor has none.
 
@@ -194,9 +201,9 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
     if ok.empty:
         notes.append("No trial finished.")
         return
-    res = [cost_and_violations(spec_obj, spec_con, r.to_dict()) for _, r in ok.iterrows()]
+    res = [score(spec_obj, spec_con, r.to_dict()) for _, r in ok.iterrows()]
     ok["cost"] = [c for c, _ in res]
-    ok["feasible"] = [all(v == 0 for v in vv) and math.isfinite(c) for c, vv in res]
+    ok["feasible"] = [f for _, f in res]
     feas = ok[ok.feasible]
     fig = Figure(figsize=(6.4, 4.0))
     ax = fig.add_subplot()
@@ -251,8 +258,7 @@ def _best_and_paper_cases(spec, store):
     d = spec.design
     scored = []
     for r in recs:
-        cost, viol = cost_and_violations(d.objective, d.constraints, r.get("metrics") or {})
-        scored.append((cost, all(v == 0 for v in viol) and math.isfinite(cost), r))
+        scored.append((*score(d.objective, d.constraints, r.get("metrics") or {}), r))
     feas = sorted((x for x in scored if x[1]), key=lambda x: x[0])
     paper = paper_point(spec)
     ref = [r for _c, _f, r in scored if paper and all(
