@@ -90,9 +90,16 @@ def morris(df, summary, rows, figs, out, notes):
         ax = fig.add_subplot()
         ms, sg, cf = np.asarray(res["mu_star"]), np.asarray(res["sigma"]), np.asarray(res["mu_star_conf"])
         ax.errorbar(ms, sg, xerr=cf, fmt="o", color="C0", ecolor="0.6", capsize=2)
-        for k, name in enumerate(problem["names"]):
-            ax.annotate(name, (ms[k], sg[k]), textcoords="offset points", xytext=(4, 3), fontsize=8)
         lim = max(float(np.nanmax(ms + cf)) if ms.size else 1.0, float(np.nanmax(sg)) if sg.size else 1.0) * 1.1 or 1.0
+        # name the points away from the origin; the ones crowded there (within 3 % of the axes) are listed
+        # in one line instead of overprinting each other
+        near = [k for k in range(len(ms)) if max(ms[k], sg[k]) < 0.03 * lim]
+        for k, name in enumerate(problem["names"]):
+            if k not in near:
+                ax.annotate(name, (ms[k], sg[k]), textcoords="offset points", xytext=(4, 3), fontsize=8)
+        if near:
+            ax.text(0.98, 0.02, "near 0: " + ", ".join(problem["names"][k] for k in near), transform=ax.transAxes,
+                    ha="right", va="bottom", fontsize=7, color="0.3")
         ax.plot([0, lim], [0, lim], ":", color="0.5", lw=0.8, label="sigma = mu*")
         ax.set_xlim(0, lim)
         ax.set_ylim(0, lim)
