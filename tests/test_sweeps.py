@@ -88,6 +88,21 @@ def test_failing_case_is_recorded_and_the_study_goes_on(tmp_path, studies_dir):
     assert sweep(spec, workers=1, progress=False, retry_failed=True)["ran_this_time"] == 2
 
 
+def test_wall_time_adds_up_only_over_runs_of_the_same_plan(tmp_path, studies_dir):
+    slow = '[[factors]]\nname = "sleep"\ntarget = "arg:sleep"\nvalues = [0.3]\n'
+    first = sweep(linear_study(tmp_path, "clock", "[0.0, 1.0]", slow), workers=1, progress=False)
+    assert first["wall_time_s"] >= 0.6, f"two cases of 0.3 s ran in {first['wall_time_s']:.2f} s"
+    again = sweep(linear_study(tmp_path, "clock", "[0.0, 1.0]", slow), workers=1, progress=False)
+    assert again["ran_this_time"] == 0 and again["wall_time_s"] >= first["wall_time_s"], \
+        "a rerun of the same plan keeps the wall time of the run that did the work"
+    t0 = time.perf_counter()
+    changed = sweep(linear_study(tmp_path, "clock", "[2.0, 3.0]", slow), workers=1, progress=False)
+    elapsed = time.perf_counter() - t0
+    assert changed["ran_this_time"] == 2 and changed["wall_time_s"] <= elapsed, \
+        f"a new plan of the same size must not inherit the old plan's {first['wall_time_s']:.2f} s: its wall " \
+        f"time {changed['wall_time_s']:.2f} s exceeds the {elapsed:.2f} s its own run took"
+
+
 def test_killed_worker_costs_only_its_case(tmp_path, studies_dir):
     spec = linear_study(tmp_path, "crash", "[0.0, 0.5, 2.0, 1.0]",
                         '[[factors]]\nname = "crash_above"\ntarget = "arg:crash_above"\nvalues = [1.5]\n')

@@ -180,6 +180,12 @@ def provenance(spec: StudySpec, digests: dict) -> dict:
             "overrides": "per case in cases/<case_id>.json (inputs.parameter_overrides, inputs.scenario_overrides)"}
 
 
+def plan_digest(planned) -> str:
+    """Digest of a study's planned case keys: two runs share their wall-time account only if it matches."""
+    import hashlib
+    return hashlib.sha256("\n".join(sorted(c["case_id"] for c in planned)).encode()).hexdigest()
+
+
 def build_summary(spec, planned, store, wall, command, digests, failure=None, extra=None, n_points=None) -> dict:
     recs = store.records()
     ids = [c["case_id"] for c in planned]
@@ -197,7 +203,8 @@ def build_summary(spec, planned, store, wall, command, digests, failure=None, ex
         "n_cases": len(planned), "n_done": n_done, "n_failed": n_failed,
         "completed": failure is None and n_done + n_failed == len(planned),
         "failure": failure, "expected_wall_time_s": spec.expected_wall_time_s,
-        "wall_time_note": spec.wall_time_note, "wall_time_s": wall, "command": command,
+        "wall_time_note": spec.wall_time_note, "wall_time_s": wall, "plan_sha256": plan_digest(planned),
+        "command": command,
         "provenance": provenance(spec, digests),
     }
     if extra:
@@ -348,7 +355,11 @@ def sweep(spec: StudySpec, workers=None, dask=None, scheduler=None, retry_failed
     prior_wall = 0.0
     try:
         prior = store.read_summary()
-        if prior.get("n_cases") == len(planned):
+        # the wall time of earlier runs counts only if they ran this same plan (same case keys: same design,
+        # tables, scenario and code inputs); a plan whose inputs changed starts its clock again
+        same = (prior.get("plan_sha256") == plan_digest(planned) if "plan_sha256" in prior
+                else prior.get("n_cases") == len(planned))
+        if same:
             prior_wall = float(prior.get("wall_time_s") or 0.0)
     except (OSError, ValueError):
         pass
