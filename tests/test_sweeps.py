@@ -6,7 +6,6 @@ the simulator; the ones marked slow run short multibody cases of the ``smoke`` s
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import threading
@@ -15,7 +14,6 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from study import paths

@@ -21,7 +21,6 @@ Saltelli block holding a failed case is dropped as a whole, since the estimators
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import shutil

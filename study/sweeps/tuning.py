@@ -193,7 +193,6 @@ def tune(spec, workers=None, dask=None, scheduler=None, progress=True, command=N
 
 def analyze_tuning(df, summary, rows, figs, out, notes, store):
     """Best feasible trial against the paper's values; the history of the cost."""
-    obj = summary.get("objective") or []
     d = summary["design_spec"]
     spec_obj = [(m, w) for m, w in d.get("objective", [])]
     spec_con = [tuple(c) for c in d.get("constraints", [])]
@@ -224,7 +223,6 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
         return
     best = feas.sort_values("cost").iloc[0]
     rows.append(("cost", "(all)", "best", float(best.cost)))
-    names = [f["name"] for f in summary["factors"]]
     at_paper = ok[np.logical_and.reduce([np.isclose(ok[f["name"]].astype(float), float(f["paper"]))
                                          for f in summary["factors"] if f.get("paper") is not None])] \
         if all(f.get("paper") is not None for f in summary["factors"]) else ok.iloc[0:0]
