@@ -4,6 +4,13 @@ Runs the ``smoke`` study's case (the paper scenario shortened to its duration) w
 on one worker, then on two, each into a fresh temporary folder (nothing is reused), and prints the
 ratio of the throughputs measured in this one run. The load average of the machine is recorded
 with it, since this 2-core machine is shared.
+
+It also separates the engine from the machine. Each case's own wall time (measured inside its worker,
+from the model build to the metrics; the median over the cases) is stored with it; if two cases running side by side each take
+longer than one case alone (``case_slowdown_2_vs_1``), the cores do not give twice the work whatever the
+engine does. ``ceiling_2_vs_1 = 2 / case_slowdown`` is the throughput ratio a driver without any overhead
+would reach, and ``engine_efficiency = speedup / ceiling`` is the part the engine (process start,
+scheduling, storing) keeps of it.
 """
 from __future__ import annotations
 
@@ -39,13 +46,23 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             s = sweep(spec, workers=workers, progress=False, command="python -m study.sweeps.bench")
             wall = time.perf_counter() - t0
+            from study.sweeps.store import Store
+            case_wall = Store(spec.name).read_table().wall_time.astype(float)
             out["runs"][str(workers)] = {"wall_time_s": wall, "cases_per_hour": 3600 * s["n_done"] / wall,
+                                         # median: each worker's first case also pays its imports
+                                         "median_case_wall_time_s": float(case_wall.median()),
                                          "n_done": s["n_done"], "load_average_1min_before": load0,
                                          "load_average_1min_after": os.getloadavg()[0]}
             print(f"{workers} worker(s): {s['n_done']} cases in {wall:.1f} s (load {load0:.1f} -> {os.getloadavg()[0]:.1f})")
     r = out["runs"]["2"]["cases_per_hour"] / out["runs"]["1"]["cases_per_hour"]
     out["speedup_2_vs_1"] = r
     print(f"throughput 2 workers / 1 worker = {r:.2f} (target >= 1.8)")
+    slow = out["runs"]["2"]["median_case_wall_time_s"] / out["runs"]["1"]["median_case_wall_time_s"]
+    out["case_slowdown_2_vs_1"] = slow
+    out["ceiling_2_vs_1"] = 2.0 / slow
+    out["engine_efficiency"] = r / out["ceiling_2_vs_1"]
+    print(f"  one case takes {slow:.2f}x as long beside another as alone: the machine's ceiling is "
+          f"{2.0 / slow:.2f}x, of which the engine keeps {100 * out['engine_efficiency']:.0f} %")
     out["completed"] = True
     out["command"] = "python -m study.sweeps.bench " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
     dest = paths.REPORTS_DIR / "bench" / "sweeps.json"
