@@ -459,9 +459,20 @@ def _sentences(summary, ind: pd.DataFrame) -> list[str]:
             st = m[m.statistic == "ST"].sort_values("value", ascending=False)
             s1 = m[m.statistic == "S1"].set_index("factor").value
             top = st.iloc[0]
-            out.append(f"- {metric}: {top.factor} has the largest total index (ST = {top.value:.3f}, S1 = "
-                       f"{s1.get(top.factor, float('nan')):.3f}); the first-order indices sum to {s1.sum():.2f} "
-                       f"({'little' if s1.sum() > 0.9 else 'noticeable'} interaction).")
+            conf = m[m.statistic == "ST_conf"].set_index("factor").value
+            total = s1.sum()
+            # S1 sums to at most 1 for the true indices; above that (or S1 above ST) is the estimator's
+            # sampling error, which the confidence interval states
+            if float(conf.max()) > 0.2:
+                reading = (f"intervals up to +- {float(conf.max()):.2f} at N = {int(summary['design_spec']['n'])}: "
+                           "too wide to tell interaction from sampling error; a larger N narrows them")
+            elif total > 1.05:
+                reading = "above 1, which only the estimator's sampling error can give"
+            else:
+                reading = "little interaction" if total > 0.9 else "noticeable interaction"
+            out.append(f"- {metric}: {top.factor} has the largest total index (ST = {top.value:.3f} +- "
+                       f"{conf.get(top.factor, float('nan')):.3f}, S1 = {s1.get(top.factor, float('nan')):.3f}); "
+                       f"the first-order indices sum to {total:.2f} ({reading}).")
         if kind == "oat" and not m[m.statistic == "range"].empty:
             rg = m[m.statistic == "range"].sort_values("value", ascending=False)
             top = rg.iloc[0]
