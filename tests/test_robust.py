@@ -139,6 +139,16 @@ def test_params_folder_is_relative_to_the_current_directory(folder, monkeypatch,
 
 
 # --------------------------------------------------------------------------- scenario TOML
+def assert_scenario_rejected(capsys, path, where, expected):
+    """Loading ``path`` fails naming the file, the key ``where`` and ``expected``; the CLI exits 2 naming the key."""
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    msg = str(info.value)
+    assert str(path) in msg and f"'{where}'" in msg and expected in msg, msg
+    code, _out, err = run_cli(capsys, "params", "--scenario", str(path))
+    assert code == exits.EXIT_BAD_INPUT and f"'{where}'" in err, err
+
+
 @pytest.mark.parametrize("old, new, where, expected", [
     ("yaw = 0.0 ", "yaww = 0.0 ", "object.yaww", "unknown key"),                       # depth 1, table
     ("t_start = 10.0", "t_strat = 10.0", "trajectory.t_strat", "unknown key"),
@@ -163,12 +173,7 @@ def test_params_folder_is_relative_to_the_current_directory(folder, monkeypatch,
 def test_scenario_bad_key_names_file_and_key_path(tmp_path, capsys, old, new, where, expected):
     assert old in PAPER_TOML
     path = scenario_file(tmp_path, PAPER_TOML.replace(old, new, 1))
-    with pytest.raises(ScenarioError) as info:
-        load_scenario(path)
-    msg = str(info.value)
-    assert str(path) in msg and f"'{where}'" in msg and expected in msg, msg
-    code, _out, err = run_cli(capsys, "params", "--scenario", str(path))
-    assert code == exits.EXIT_BAD_INPUT and f"'{where}'" in err, err
+    assert_scenario_rejected(capsys, path, where, expected)
 
 
 
@@ -182,12 +187,7 @@ def test_scenario_bad_key_names_file_and_key_path(tmp_path, capsys, old, new, wh
 ])
 def test_scenario_parameter_rows_name_file_table_and_symbol(tmp_path, capsys, rows, where, expected):
     path = scenario_file(tmp_path, PAPER_TOML + "\n" + rows)
-    with pytest.raises(ScenarioError) as info:
-        load_scenario(path)
-    msg = str(info.value)
-    assert str(path) in msg and f"'{where}'" in msg and expected in msg, msg
-    code, _out, err = run_cli(capsys, "params", "--scenario", str(path))
-    assert code == exits.EXIT_BAD_INPUT and f"'{where}'" in err, err
+    assert_scenario_rejected(capsys, path, where, expected)
 
 
 def test_scenario_parameter_row_out_of_bounds_is_bad_input_before_running(tmp_path, capsys):
