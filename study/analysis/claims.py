@@ -118,9 +118,7 @@ def _grasp(m, p):
 
 def _neighbour_error(m, p):
     e = _v(m, "estimation_error")["neighbour_vectors"]
-    # [channel] the magnetometer is compensated with a calibration estimate (residual hard/soft iron),
-    # so the heading error is of the datasheet's 1 deg RMS (3 deg at most): about 0.09 m typical and
-    # 0.26 m at most over the 5 m neighbour distances
+    # limits and their reason (the compensated magnetometer's heading error): study.analysis.tolerances
     return [("estimation_error neighbour_vectors rms", e["rms"], tol.NEIGHBOUR_RMS_MAX),
             ("estimation_error neighbour_vectors max", e["max"], tol.NEIGHBOUR_MAX_MAX)]
 

@@ -176,6 +176,17 @@ def _fmt(v):
     return str(v)
 
 
+def _at_paper(df, f):
+    """The rows of ``df`` with factor ``f`` at its numeric paper value, or None when ``f`` has no numeric
+    paper value among its tested levels (a switch, or a range that missed it)."""
+    pv = f.get("paper")
+    col = df[f["name"]]
+    if not isinstance(pv, (int, float)) or isinstance(pv, bool) or not pd.api.types.is_numeric_dtype(col):
+        return None
+    hit = np.isclose(col.astype(float), float(pv))
+    return df[hit] if hit.any() else None
+
+
 def limit(df, summary, rows, figs, out, notes):
     """Where ``limit.metric`` falls below ``limit.below`` along factor ``limit.along``.
 
@@ -191,13 +202,11 @@ def limit(df, summary, rows, figs, out, notes):
     for f in summary["factors"]:
         if f["name"] == along:
             continue
-        pv = f.get("paper")
-        col = ok[f["name"]]
-        if isinstance(pv, (int, float)) and not isinstance(pv, bool) and pd.api.types.is_numeric_dtype(col) \
-                and np.isclose(col.astype(float), float(pv)).any():
-            ok = ok[np.isclose(ok[f["name"]].astype(float), float(pv))]
-            held.append(f"{f['name']} = {_fmt(pv)}")
-        elif col.nunique() > 1:
+        at = _at_paper(ok, f)
+        if at is not None:
+            ok = at
+            held.append(f"{f['name']} = {_fmt(f['paper'])}")
+        elif ok[f["name"]].nunique() > 1:
             groups.append(f["name"])
     unit = next((f.get("unit") for f in summary["factors"] if f["name"] == along), "") or ""
     fig = Figure(figsize=(6.0, 4.0))
@@ -294,11 +303,10 @@ def grid(df, summary, rows, figs, out, notes):
             fx, fy = numeric[0], numeric[1]
             grid_ok, held = ok, []
             for f in numeric[2:]:              # further numeric factors: at their paper value when it was run
-                pv = f.get("paper")
-                if isinstance(pv, (int, float)) and not isinstance(pv, bool) and np.isclose(
-                        grid_ok[f["name"]].astype(float), float(pv)).any():
-                    grid_ok = grid_ok[np.isclose(grid_ok[f["name"]].astype(float), float(pv))]
-                    held.append(f"{f['name']} = {_fmt(pv)} (paper)")
+                at = _at_paper(grid_ok, f)
+                if at is not None:
+                    grid_ok = at
+                    held.append(f"{f['name']} = {_fmt(f['paper'])} (paper)")
                 else:
                     held.append(f"mean over {f['name']}")
             panels = [(None, grid_ok)] if not other else [(v, grid_ok[grid_ok[other[0]["name"]] == v])
