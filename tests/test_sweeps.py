@@ -321,3 +321,13 @@ values = [false, true]
     with pytest.raises(StudyError, match="limit.along"):
         load_study(write_study(tmp_path, "limits", (tmp_path / "limits.toml").read_text().split("\n", 1)[1]
                                .replace('along = "a"', 'along = "c"')))
+
+
+def test_sweeps_bench_rejects_bad_arguments_before_running(capsys):
+    from study.sweeps import bench
+    for argv, expected in ((["--cases", "1"], "--cases must be at least 2"),
+                           (["--duration", "0"], "--duration must be a positive number")):
+        with pytest.raises(SystemExit) as info:
+            bench.main(argv)
+        assert info.value.code == 2, f"bench {argv}: exit status {info.value.code}, expected 2"
+        assert expected in capsys.readouterr().err, f"bench {argv}: the message must say '{expected}'"

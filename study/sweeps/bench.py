@@ -15,24 +15,39 @@ scheduling, storing) keeps of it.
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
-import os
 import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
 
-from study import paths
+from study import exits, paths
 from study.outputs import write_json_atomic
 
 
 def main(argv=None) -> int:
+    """Exit status as for ``python -m study``: 0 measured and written, 1 a case failed, 2 bad arguments,
+    130 interrupted; only a complete measurement replaces ``reports/bench/sweeps.json``."""
+    from study.sweeps.execute import Interrupted
+    try:
+        return _measure(argv)
+    except (KeyboardInterrupt, Interrupted):
+        print("\ninterrupted: reports/bench/sweeps.json left as it was", file=sys.stderr)
+        return exits.EXIT_INTERRUPTED
+
+
+def _measure(argv) -> int:
     ap = argparse.ArgumentParser(prog="python -m study.sweeps.bench", description=__doc__.split("\n")[0])
     ap.add_argument("--cases", type=int, default=16, help="cases per run (default 16: with fewer, the one-off start of "
                                                           "the worker processes, about 2 s, weighs on the 2-worker run)")
     ap.add_argument("--duration", type=float, default=None, help="simulated seconds per case (default: smoke's)")
     args = ap.parse_args(argv)
+    if args.cases < 2:
+        ap.error(f"--cases must be at least 2 (one per worker), got {args.cases}")
+    if args.duration is not None and not args.duration > 0:
+        ap.error(f"--duration must be a positive number of simulated seconds, got {args.duration}")
     from study.sweeps.execute import sweep
     from study.sweeps.spec import load_study
     spec = load_study("smoke")
@@ -54,6 +69,10 @@ def main(argv=None) -> int:
                                          "n_done": s["n_done"], "load_average_1min_before": load0,
                                          "load_average_1min_after": os.getloadavg()[0]}
             print(f"{workers} worker(s): {s['n_done']} cases in {wall:.1f} s (load {load0:.1f} -> {os.getloadavg()[0]:.1f})")
+            if s["n_done"] != args.cases:
+                print(f"error: {args.cases - s['n_done']} case(s) failed on {workers} worker(s); no throughput "
+                      "written (reports/bench/sweeps.json left as it was)", file=sys.stderr)
+                return exits.EXIT_FAILED
     r = out["runs"]["2"]["cases_per_hour"] / out["runs"]["1"]["cases_per_hour"]
     out["speedup_2_vs_1"] = r
     print(f"throughput 2 workers / 1 worker = {r:.2f} (target >= 1.8)")
