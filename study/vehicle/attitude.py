@@ -10,6 +10,9 @@ import numpy as np
 
 from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
 from study.parameters.sensors import SensorParameters
+from study.vehicle import kernels
+
+_MAG_CODES = {"known": kernels.MAG_KNOWN, "horizontal": kernels.MAG_HORIZONTAL, "heading": kernels.MAG_HEADING}
 
 __all__ = [
     "MahonyFilter",
@@ -226,6 +229,7 @@ class MahonyFilter:
         self.mag_reference = mag_reference
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
         self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
+        self._no_mag = np.zeros(3)
 
     @classmethod
     def from_parameters(cls, params: SensorParameters, **kwargs) -> "MahonyFilter":
@@ -351,6 +355,16 @@ class MahonyFilter:
         Attitude
             The new estimate ``(R, rpy)``.
         """
+        dt = _positive(dt, "dt")
+        use_mag = mag is not None
+        self.q, self.bias, R = kernels.mahony_step(
+            self.q, self.bias, np.asarray(gyro, dtype=float).reshape(3), np.asarray(acc, dtype=float).reshape(3),
+            np.asarray(mag, dtype=float).reshape(3) if use_mag else self._no_mag, use_mag, self.kp, self.ki,
+            self.w_acc, self.w_mag, self.mag_direction, _MAG_CODES[self.mag_reference], dt)
+        return Attitude(R, matrix_to_rpy(R))
+
+    def _update_python(self, gyro, acc, mag, dt: float) -> Attitude:
+        """:meth:`update` in numpy: the reference of the compiled kernel (tests/test_kernels.py)."""
         dt = _positive(dt, "dt")
         omega_mes = self.correction(acc, mag)
         self.bias = self.bias - self.ki * omega_mes * dt

@@ -83,8 +83,9 @@ from mbs_models.arm import (
     manipulability_and_gradient,
     pose_error,
 )
-from mbs_models.rotations import rotation_to_rpy
+from mbs_models.rotations import rotation_to_rpy  # noqa: F401 (public name kept)
 from study.parameters.control import ControlParameters
+from study.vehicle import kernels
 
 __all__ = [
     "wrap_angle",
@@ -114,6 +115,13 @@ def wrap_angle(x):
     """
     out = -((-np.asarray(x, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi)
     return float(out) if out.ndim == 0 else out
+
+
+def _axes(x, n: int) -> np.ndarray:
+    """``x`` as a float vector of ``n`` axes (a scalar or a size-1 input broadcast)."""
+    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64:
+        return x
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (n,)))
 
 
 def euler_rate_matrix(rpy) -> np.ndarray:
@@ -260,6 +268,22 @@ class PID:
         numpy.ndarray, shape (n,)
             ``u_k = p_term + i_term + d_term``.
         """
+        n = self.n
+        y, r = _axes(measurement, n), _axes(setpoint, n)
+        has_rate, has_r_lp, has_prev = rate is not None, self._r_lp is not None, self._prev is not None
+        self.p_term, self.i_term, self.d_term, self.integral, r_lp = kernels.pid_step(
+            self.kp, self.ki, self.kd, self._lp_weight, self._lp_gain, self._zmax, self.dt, self.wrap,
+            self._prefilter, self.integral, self._r_lp if has_r_lp else y, has_r_lp,
+            self._prev if has_prev else y, has_prev, r, y, _axes(rate, n) if has_rate else y, has_rate,
+            np.zeros(n) if setpoint_rate is None else _axes(setpoint_rate, n), bool(integrate))
+        if self._prefilter:
+            self._r_lp = r_lp
+        self._prev = y.copy()
+        return self.p_term + self.i_term + self.d_term
+
+    def _step_python(self, setpoint, measurement, rate=None, setpoint_rate=None,
+                    integrate: bool = True) -> np.ndarray:
+        """:meth:`step` in numpy: the reference of the compiled kernel (tests/test_kernels.py)."""
         y = np.broadcast_to(np.asarray(measurement, dtype=float), (self.n,))
         r = np.broadcast_to(np.asarray(setpoint, dtype=float), (self.n,))
         e = self._diff(r, y)
@@ -382,7 +406,7 @@ class VehicleController:
         if R.shape != (3, 3):
             raise ValueError(f"VehicleController.step: R_est must be (3, 3), got {R.shape}")
         omega = np.asarray(omega_body_meas, dtype=float).reshape(3)
-        rpy = rotation_to_rpy(R)
+        rpy = kernels.rotation_to_rpy(R)
 
         if mode == "transport":
             if force_world is None:
@@ -400,8 +424,7 @@ class VehicleController:
 
         self.attitude_pid.step(rpy_setpoint, rpy, rate=omega, integrate=integrate)
         pid = self.attitude_pid
-        W = euler_rate_matrix(rpy)
-        moment = np.linalg.solve(W.T, pid.p_term + pid.i_term) + pid.d_term
+        moment = kernels.attitude_moment(rpy, pid.p_term + pid.i_term, pid.d_term)    # W^-T (P + I) + D
 
         wrench = np.concatenate([R.T @ f_world, moment])
         if wrench_ff is not None:
@@ -656,6 +679,8 @@ class ArmController:
         if max_lead is not None and not max_lead > 0:
             raise ValueError("ArmController: max_lead must be > 0")
         self.dh = dh
+        self._dh_arrays = (np.array(dh.a, dtype=float), np.array(dh.d, dtype=float), np.cos(dh.alpha),
+                           np.sin(dh.alpha), np.array(dh.theta_offset, dtype=float))
         self.params = params
         self.nullspace = nullspace
         self.max_lead = max_lead
@@ -684,6 +709,17 @@ class ArmController:
         numpy.ndarray, shape (7,)
             ``qdot`` [rad/s].
         """
+        p = self.params
+        q = np.asarray(q, dtype=float).reshape(N_JOINTS)
+        if v_des is None:          # the compiled kernel of the same steps (study.vehicle.kernels)
+            qdot, self.error, self.w = kernels.clik_rates(
+                q, *self._dh_arrays, np.asarray(T_des, dtype=float), p.clik_gain, p.clik_damping,
+                p.clik_k0, p.joint_rate_limit, self.nullspace == "exact")
+            return qdot
+        return self._joint_rates_python(q, T_des, v_des)
+
+    def _joint_rates_python(self, q, T_des, v_des=None) -> np.ndarray:
+        """:meth:`joint_rates` in numpy, with a desired velocity; the reference of the compiled kernel."""
         p = self.params
         q = np.asarray(q, dtype=float).reshape(N_JOINTS)
         T = link_transforms(q, self.dh)              # once: kinematics, Jacobian and manipulability share it

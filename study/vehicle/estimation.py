@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbs_models import arm as arm_kin
+from study.vehicle import kernels
 
 
 def vehicle_in_object_frame(q, dh, T_vehicle_base, T_object_grasp, T_base_ee=None) -> tuple[np.ndarray, np.ndarray]:
@@ -231,6 +232,11 @@ class ObstacleTracker:
         -------
         (n_tracks, 3) vehicle -> nearest echo point of each track, NaN for a free row.
         """
+        self.tracks = kernels.track_update(self.tracks, np.asarray(returns_world, float).reshape(-1, 3), self.gate)
+        return self.tracks.copy()
+
+    def _update_python(self, returns_world) -> np.ndarray:
+        """:meth:`update` in plain Python: the reference of the compiled kernel (tests/test_kernels.py)."""
         pts = np.asarray(returns_world, float).reshape(-1, 3)
         pts = pts[np.isfinite(pts).all(axis=1)].tolist()
         n = len(self.tracks)

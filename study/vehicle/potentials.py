@@ -63,6 +63,7 @@ import math
 import numpy as np
 
 from study.parameters.object_environment import ObjectEnvironmentParameters  # noqa: F401 (public name kept)
+from study.vehicle import kernels
 
 __all__ = [
     "D_MIN",
@@ -766,6 +767,19 @@ class PotentialForces:
                 value = _vec3(value, fld.name)
             object.__setattr__(self, fld.name, _readonly(value))
 
+    @classmethod
+    def _from_rows(cls, rows: np.ndarray, object_environment: np.ndarray) -> "PotentialForces":
+        """From the (5 + m, 3) rows of :func:`study.vehicle.kernels.vehicle_force_rows` (already checked
+        shapes): read-only views of one array instead of the field-by-field checks and copies."""
+        rows = np.array(rows, dtype=float)
+        rows.setflags(write=False)
+        self = object.__new__(cls)
+        for k, name in enumerate(("swarm", "polygon", "collisions", "ws", "racoll")):
+            object.__setattr__(self, name, rows[k])
+        object.__setattr__(self, "obstacles", rows[5:])
+        object.__setattr__(self, "object_environment", _readonly(object_environment))
+        return self
+
     @property
     def vehicle_vehicle(self) -> np.ndarray:
         """Vehicle-Vehicle layer, swarm + polygon + collisions (eq. 1-2), shape (3,)."""
@@ -850,35 +864,16 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     radii = np.broadcast_to(np.asarray(obstacle_radii, dtype=float), (do.shape[0],))
     if np.any(radii < 0.0):
         raise ValueError("obstacle_radii must be non-negative")
-    # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, on plain floats:
-    # for a handful of 3-vectors this costs a fraction of the array calls and gives the same numbers
-    # (tests/test_fast_paths.py compares the two).
-    swarm = _along(_attract(math.sqrt(ds.dot(ds)), g.R, g.k_s), ds.tolist())
-    polygon, collisions = [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]
-    bound_p = 2.0 * g.R
-    for row in dn.tolist():
-        dist = _length(row)
-        fp = _along(_repulse(dist, bound_p, g.k_p, d_min), row)
-        fc = _along(_repulse(dist, g.d_c, g.k_c, d_min), row)
-        for c in range(3):
-            polygon[c] += fp[c]
-            collisions[c] += fc[c]
-    de_list = de.tolist()
-    de_norm = math.sqrt(de.dot(de))
-    ws = _along(_attract(de_norm, g.ws_max, g.k_ws), de_list)
-    racoll = _along(_repulse(de_norm, g.ws_min, g.k_ra, d_min), de_list)
-    obstacles = [_along(_repulse(_length(row) - r, g.d_o, g.k_o, d_min), row)
-                 for row, r in zip(do.tolist(), radii.tolist())]
-    swarm, polygon, collisions = np.array(swarm), np.array(polygon), np.array(collisions)
-    ws, racoll = np.array(ws), np.array(racoll)
-    obstacles = np.array(obstacles).reshape(-1, 3)
+    # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, compiled
+    # (study.vehicle.kernels): the same numbers as the array functions (tests/test_fast_paths.py).
+    rows = kernels.vehicle_force_rows(ds, dn, de, do, np.ascontiguousarray(radii), g.R, g.k_s, g.k_p, g.d_c,
+                                      g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o, d_min)
     if object_environment is None:
         obj_env = np.zeros(3)
     else:
         obj_env = object_environment_force(object_environment, g.d_oe, g.k_oe,
                                            d_min=d_min).sum(axis=0)
-    return PotentialForces(swarm=swarm, polygon=polygon, collisions=collisions, ws=ws,
-                           racoll=racoll, obstacles=obstacles, object_environment=obj_env)
+    return PotentialForces._from_rows(rows, obj_env)
 
 
 # ----------------------------------------------------------------------------

@@ -40,6 +40,7 @@ import numpy as np
 
 from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
 from study.parameters.sensors import SensorParameters, _ro
+from study.world import kernels
 from study.vehicle.attitude import (
     _cross3,
     _positive,
@@ -322,6 +323,7 @@ class Imu:
         self.sigma_acc = per_sample_sigma(params.acc_noise_density, self.dt)
         self.sigma_gyro = per_sample_sigma(params.gyro_noise_density, self.dt)
         self.sigma_mag = float(params.mag_noise_sigma)
+        self._H_N, self._W, self._H_d = (np.array(x, dtype=float) for x in (params.H_N, params.W, params.H_d))
 
     def measure(self, R_wb, accel_world, omega_body):
         """One IMU sample (eq. 39-41).
@@ -350,6 +352,9 @@ class Imu:
         w_b = _vectors(omega_body, "omega_body")
         shape = np.broadcast_shapes(R.shape[:-1], a_w.shape, w_b.shape)
         n = self.rng.standard_normal((3,) + shape)
+        if shape == (3,) and R.shape == (3, 3):       # one vehicle: the compiled kernel of the same lines
+            return kernels.imu_sample(R, a_w, w_b, self.g_E, self.acc_bias, self.gyro_bias, self.sigma_acc,
+                                      self.sigma_gyro, self.sigma_mag, self._H_N, self._W, self._H_d, n)
         acc = _transpose_apply(R, a_w - self.g_E) + self.acc_bias + self.sigma_acc * n[0]
         gyro = w_b + self.gyro_bias + self.sigma_gyro * n[1]
         h_b = _transpose_apply(R, np.broadcast_to(self.params.H_N, R.shape[:-1]))
@@ -716,16 +721,11 @@ class ScanningSonar:
                 swept = np.arange(n)
         self._t_prev = t
         noise = self.rng.standard_normal(n)
-        for k in np.unique(swept):
-            a = self.angles[k]
-            u_b = np.array([math.cos(a), math.sin(a), 0.0])
-            rho = self._ping(p, R, u_b, c, r)
-            if math.isfinite(rho):
-                self.returns[k] = (rho + self.params.echo_sigma * noise[k]) * u_b
-                self.stamps[k] = t
-            else:
-                self.returns[k] = np.nan
-                self.stamps[k] = np.nan
+        par = self.params
+        # every swept sector pinged (``_ping``) and its held return updated, in the compiled kernel
+        kernels.sonar_sweep(np.unique(swept), self.angles, p, np.ascontiguousarray(R), c, r,
+                            0.5 * par.echo_beam_width_rad, par.echo_min_range, par.echo_max_range,
+                            par.echo_sigma, noise, t, self.returns, self.stamps)
         return self.returns.copy(), t - self.stamps
 
 

@@ -1,0 +1,446 @@
+"""Compiled kernels of the agent's per-period arithmetic (issue [speed]).
+
+A control period of one vehicle is a few hundred operations on 3-vectors and 6x7 matrices. In
+Python each costs a microsecond of interpreter and numpy dispatch, which made the four agents
+four times as expensive as the multibody solver. The kernels here are the same equations
+compiled with numba (``njit``, cached on disk next to this file), called once per period with
+plain arrays; the classes that call them keep their state, checks and public interface.
+
+Each kernel restates a function of the Python modules that remains the reference:
+
+* :func:`clik_rates` - :meth:`study.vehicle.controllers.ArmController.joint_rates` (eq. 32-37) with
+  :func:`mbs_models.arm.link_transforms`, ``pose_error``, ``damped_pseudoinverse``,
+  ``manipulability_and_gradient`` and ``kernel_projection``;
+* :func:`mahony_step` - :meth:`study.vehicle.attitude.MahonyFilter.update`.
+
+``tests/test_kernels.py`` compares each kernel with its reference on inputs reaching every branch.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Number of joints of the arm (Table 6).
+_NJ = 7
+
+
+@njit(cache=True)
+def link_transforms(q, a, d, ca, sa, offset):
+    """``T_0^i`` for i = 0..7 (8,4,4) of the DH chain (as :func:`mbs_models.arm.link_transforms`)."""
+    T = np.zeros((_NJ + 1, 4, 4))
+    x0, x1, x2 = 1.0, 0.0, 0.0
+    y0, y1, y2 = 0.0, 1.0, 0.0
+    z0, z1, z2 = 0.0, 0.0, 1.0
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    for k in range(4):
+        T[0, k, k] = 1.0
+    for i in range(_NJ):
+        th = q[i] + offset[i]
+        c, s = math.cos(th), math.sin(th)
+        cai, sai, ai, di = ca[i], sa[i], a[i], d[i]
+        u0, u1, u2 = y0 * c - x0 * s, y1 * c - x1 * s, y2 * c - x2 * s
+        x0, x1, x2 = x0 * c + y0 * s, x1 * c + y1 * s, x2 * c + y2 * s
+        p0, p1, p2 = p0 + di * z0 + ai * x0, p1 + di * z1 + ai * x1, p2 + di * z2 + ai * x2
+        y0, y1, y2, z0, z1, z2 = (u0 * cai + z0 * sai, u1 * cai + z1 * sai, u2 * cai + z2 * sai,
+                                  z0 * cai - u0 * sai, z1 * cai - u1 * sai, z2 * cai - u2 * sai)
+        Ti = T[i + 1]
+        Ti[0, 0], Ti[0, 1], Ti[0, 2], Ti[0, 3] = x0, y0, z0, p0
+        Ti[1, 0], Ti[1, 1], Ti[1, 2], Ti[1, 3] = x1, y1, z1, p1
+        Ti[2, 0], Ti[2, 1], Ti[2, 2], Ti[2, 3] = x2, y2, z2, p2
+        Ti[3, 3] = 1.0
+    return T
+
+
+@njit(cache=True)
+def _jacobian(T):
+    J = np.empty((6, _NJ))
+    pe = T[_NJ, :3, 3]
+    for i in range(_NJ):
+        z = T[i, :3, 2]
+        r0, r1, r2 = pe[0] - T[i, 0, 3], pe[1] - T[i, 1, 3], pe[2] - T[i, 2, 3]
+        J[0, i] = z[1] * r2 - z[2] * r1
+        J[1, i] = z[2] * r0 - z[0] * r2
+        J[2, i] = z[0] * r1 - z[1] * r0
+        J[3, i], J[4, i], J[5, i] = z[0], z[1], z[2]
+    return J
+
+
+@njit(cache=True)
+def log_so3(R):
+    """Rotation vector of ``R`` (as :func:`mbs_models.arm._log_so3`: Shepperd's quaternion)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = 3
+    best = tr
+    for k in range(3):
+        if R[k, k] > best:
+            best = R[k, k]
+            c = k
+    q = np.zeros(4)
+    if c != 3:
+        i, j, k = c, (c + 1) % 3, (c + 2) % 3
+        q[i] = 1.0 - tr + 2.0 * R[i, i]
+        q[j] = R[j, i] + R[i, j]
+        q[k] = R[k, i] + R[i, k]
+        q[3] = R[k, j] - R[j, k]
+    else:
+        q[0] = R[2, 1] - R[1, 2]
+        q[1] = R[0, 2] - R[2, 0]
+        q[2] = R[1, 0] - R[0, 1]
+        q[3] = 1.0 + tr
+    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    if q[3] < 0:
+        nq = -nq
+    x, y, z, w = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
+    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
+    if angle <= 1e-3:
+        a2 = angle * angle
+        scale = 2.0 + a2 / 12.0 + 7.0 * a2 * a2 / 2880.0
+    else:
+        scale = angle / math.sin(angle / 2.0)
+    out = np.empty(3)
+    out[0], out[1], out[2] = scale * x, scale * y, scale * z
+    return out
+
+
+@njit(cache=True)
+def _manipulability_gradient(T, B, w):
+    """``w * sum_ij B_ij dJ_ij/dq_k`` by running sums (as ``mbs_models.arm._trace_with_jacobian_derivatives``)."""
+    pe0, pe1, pe2 = T[_NJ, 0, 3], T[_NJ, 1, 3], T[_NJ, 2, 3]
+    first = np.empty(_NJ)
+    zz = np.empty((_NJ, 3))
+    v = np.empty((_NJ, 3))
+    s0 = s1 = s2 = 0.0
+    for i in range(_NJ):
+        z0, z1, z2 = T[i, 0, 2], T[i, 1, 2], T[i, 2, 2]
+        r0, r1, r2 = pe0 - T[i, 0, 3], pe1 - T[i, 1, 3], pe2 - T[i, 2, 3]
+        a0, a1, a2, b0, b1, b2 = B[0, i], B[1, i], B[2, i], B[3, i], B[4, i], B[5, i]
+        c0, c1, c2 = a1 * z2 - a2 * z1, a2 * z0 - a0 * z2, a0 * z1 - a1 * z0
+        s0 += c0
+        s1 += c1
+        s2 += c2
+        zr0, zr1, zr2 = z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0
+        first[i] = zr0 * s0 + zr1 * s1 + zr2 * s2
+        zz[i, 0], zz[i, 1], zz[i, 2] = z0, z1, z2
+        ra0, ra1, ra2 = r1 * a2 - r2 * a1, r2 * a0 - r0 * a2, r0 * a1 - r1 * a0
+        v[i, 0] = z1 * ra2 - z2 * ra1 + r1 * c2 - r2 * c1 + z1 * b2 - z2 * b1
+        v[i, 1] = z2 * ra0 - z0 * ra2 + r2 * c0 - r0 * c2 + z2 * b0 - z0 * b2
+        v[i, 2] = z0 * ra1 - z1 * ra0 + r0 * c1 - r1 * c0 + z0 * b1 - z1 * b0
+    g = np.empty(_NJ)
+    V0 = V1 = V2 = 0.0
+    for k in range(_NJ - 1, -1, -1):
+        g[k] = w * (first[k] + zz[k, 0] * V0 + zz[k, 1] * V1 + zz[k, 2] * V2)
+        V0 += v[k, 0]
+        V1 += v[k, 1]
+        V2 += v[k, 2]
+    return g
+
+
+@njit(cache=True)
+def kernel_projection(J, x):
+    """``(I - J^+ J) x`` for a 6x7 ``J`` by its signed maximal minors (as
+    :func:`study.vehicle.controllers.kernel_projection`), the SVD when ``J`` is nearly rank deficient."""
+    n = np.empty(_NJ)
+    M = np.empty((6, 6))
+    for k in range(_NJ):
+        col = 0
+        for c in range(_NJ):
+            if c != k:
+                M[:, col] = J[:, c]
+                col += 1
+        n[k] = (1.0 if k % 2 == 0 else -1.0) * np.linalg.det(M)
+    nn = n @ n
+    big = max(1.0, np.abs(J).max())
+    if nn > 1e-20 * big ** 12:
+        return n * ((n @ x) / nn)
+    Vt = np.linalg.svd(J)[2]
+    Nk = Vt[6:].T.copy()
+    return Nk @ (Nk.T @ x)
+
+
+@njit(cache=True)
+def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, exact_nullspace):
+    """CLIK joint rates of eq. 34-37 at ``q``: returns ``(qdot, pose error, manipulability w)``.
+
+    The same steps as :meth:`study.vehicle.controllers.ArmController.joint_rates` without a desired
+    end-effector velocity: pose error (position; rotation vector of ``R_d R^T``), damped inverse
+    ``J^T (J J^T + k^2 I)^-1``, manipulability gradient projected on the kernel of ``J`` (exact) or
+    through ``I - J* J`` (damped), then the rate limit scaling the whole vector.
+    """
+    T = link_transforms(q, a, d, ca, sa, offset)
+    J = _jacobian(T)
+    err = np.empty(6)
+    for c in range(3):
+        err[c] = T_des[c, 3] - T[_NJ, c, 3]
+    Rd = np.empty((3, 3))                 # R_d R^T
+    for r in range(3):
+        for c in range(3):
+            Rd[r, c] = T_des[r, 0] * T[_NJ, c, 0] + T_des[r, 1] * T[_NJ, c, 1] + T_des[r, 2] * T[_NJ, c, 2]
+    err[3:] = log_so3(Rd)
+    v = gain * err
+    A0 = J @ J.T
+    A = A0 + (damping * damping) * np.eye(6)
+    J_star = np.linalg.solve(A, J).T
+    qdot = J_star @ v
+    det = np.linalg.det(A0)
+    w = 0.0
+    grad = np.zeros(_NJ)
+    if det > 0.0:
+        w = math.sqrt(det)
+        grad = _manipulability_gradient(T, np.linalg.solve(A0, J), w)
+    if k0 > 0:
+        qdot0 = k0 * grad
+        if exact_nullspace:
+            qdot = qdot + kernel_projection(J, qdot0)
+        else:
+            qdot = qdot + qdot0 - J_star @ (J @ qdot0)
+    peak = np.abs(qdot).max()
+    if peak > rate_limit:
+        qdot = qdot * (rate_limit / peak)
+    return qdot, err, w
+
+
+@njit(cache=True)
+def _quat_to_matrix(q):
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return R
+
+
+@njit(cache=True)
+def _cross(a, b):
+    out = np.empty(3)
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+    return out
+
+
+#: ``mag_reference`` codes of :func:`mahony_step`.
+MAG_KNOWN, MAG_HORIZONTAL, MAG_HEADING = 0, 1, 2
+
+
+@njit(cache=True)
+def mahony_step(q, bias, gyro, acc, mag, use_mag, kp, ki, w_acc, w_mag, mag_direction, reference, dt):
+    """One step of the explicit complementary filter (as :meth:`study.vehicle.attitude.MahonyFilter.update`).
+
+    Returns ``(q, bias, R)``: the new quaternion ``[w, x, y, z]``, gyro-bias estimate and rotation.
+    ``use_mag`` False leaves the magnetometer out; ``reference`` is one of the ``MAG_*`` codes.
+    """
+    R = _quat_to_matrix(q)
+    omega = np.zeros(3)
+    na = math.sqrt(acc @ acc)
+    if na > 0 and w_acc > 0:
+        omega += w_acc * _cross(-acc / na, R[2].copy())
+    if use_mag and w_mag > 0:
+        nm = math.sqrt(mag @ mag)
+        if nm > 0:
+            v = mag / nm
+            if reference == MAG_HORIZONTAL:
+                h = R @ v
+                ref = np.array([math.hypot(h[0], h[1]), 0.0, h[2]])
+            else:
+                ref = mag_direction
+            wv = _cross(v, R.T @ ref)
+            if reference == MAG_HEADING:
+                wv = (wv @ R[2]) * R[2]
+            omega += w_mag * wv
+    bias = bias - ki * omega * dt
+    rate = gyro - bias + kp * omega
+    nr = math.sqrt(rate @ rate)
+    angle = nr * dt
+    if angle > 0:
+        axis = rate / nr
+        s = math.sin(0.5 * angle)
+        bw, bx, by, bz = math.cos(0.5 * angle), s * axis[0], s * axis[1], s * axis[2]
+        aw, ax, ay, az = q[0], q[1], q[2], q[3]
+        out = np.array([aw * bw - ax * bx - ay * by - az * bz,
+                        aw * bx + ax * bw + ay * bz - az * by,
+                        aw * by - ax * bz + ay * bw + az * bx,
+                        aw * bz + ax * by - ay * bx + az * bw])
+        q = out / math.sqrt(out @ out)
+    return q, bias, _quat_to_matrix(q)
+
+
+@njit(cache=True)
+def wrap_angle(x):
+    """Angles wrapped to (-pi, pi] (as :func:`study.vehicle.controllers.wrap_angle`)."""
+    return -((-x + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+@njit(cache=True)
+def pid_step(kp, ki, kd, lp_weight, lp_gain, zmax, dt, wrap, prefilter, integral, r_lp, has_r_lp,
+             prev, has_prev, r, y, rate, has_rate, rdot, integrate):
+    """One period of :class:`study.vehicle.controllers.PID` (its ``step``), per axis.
+
+    Returns ``(p_term, i_term, d_term, integral, r_lp)``. ``has_*`` False stands for the state or
+    input that is None in the class (no low-passed set-point yet, no previous measurement, no rate).
+    """
+    e = r - y
+    if wrap:
+        e = wrap_angle(e)
+    if prefilter:
+        if not has_r_lp:
+            r_lp = y.copy()
+        lead = r - r_lp
+        if wrap:
+            lead = wrap_angle(lead)
+        e = e - lp_weight * lead
+        r_lp = r_lp + lp_gain * lead
+        if wrap:
+            r_lp = wrap_angle(r_lp)
+    if integrate:
+        integral = np.minimum(np.maximum(integral + e * dt, -zmax), zmax)
+    if has_rate:
+        ydot = rate
+    elif has_prev:
+        ydot = y - prev
+        if wrap:
+            ydot = wrap_angle(ydot)
+        ydot = ydot / dt
+    else:
+        ydot = np.zeros(y.shape[0])
+    return kp * e, ki * integral, kd * (rdot - ydot), integral, r_lp
+
+
+@njit(cache=True)
+def rotation_to_rpy(R):
+    """Roll, pitch, yaw of ``R`` (as :func:`mbs_models.rotations.rotation_to_rpy`)."""
+    out = np.empty(3)
+    out[0] = math.atan2(R[2, 1], R[2, 2])
+    out[1] = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    out[2] = math.atan2(R[1, 0], R[0, 0])
+    return out
+
+
+@njit(cache=True)
+def attitude_moment(rpy, p_plus_i, d_term):
+    """``W(rpy)^-T (Kp e + Ki int e) + d_term`` of the vehicle controller (Fig. 13)."""
+    ph, th = rpy[0], rpy[1]
+    sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
+    W = np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
+    return np.linalg.solve(W.T.copy(), p_plus_i) + d_term
+
+
+@njit(cache=True)
+def _attract(d, bound, k):
+    if d != d:
+        return math.nan
+    excess = d - bound if d >= bound else 0.0
+    return -k * (excess * excess) + 0.0
+
+
+@njit(cache=True)
+def _repulse(d, bound, k, d_min):
+    if d != d:
+        return math.nan
+    dc = d if d > d_min else d_min
+    return k * (1.0 / (dc * dc) - 1.0 / bound ** 2) if dc < bound else 0.0
+
+
+@njit(cache=True)
+def _along(out, row, f, v0, v1, v2, add):
+    """``out[row] (+)= f v / |v|`` (zero times ``f`` for a zero ``v``), as ``potentials._along``."""
+    n = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    if not n > 0.0:
+        f0 = f1 = f2 = f * 0.0
+    else:
+        f0, f1, f2 = f * (v0 / n), f * (v1 / n), f * (v2 / n)
+    if add:
+        out[row, 0] += f0
+        out[row, 1] += f1
+        out[row, 2] += f2
+    else:
+        out[row, 0], out[row, 1], out[row, 2] = f0, f1, f2
+
+
+@njit(cache=True)
+def vehicle_force_rows(ds, dn, de, do, radii, R, k_s, k_p, d_c, k_c, ws_max, k_ws, ws_min, k_ra, d_o, k_o,
+                       d_min):
+    """The potential forces of :func:`study.vehicle.potentials.vehicle_forces` (eq. 3, 5, 7, 10, 12, 14)
+    as rows: swarm, polygon, collisions, ws, racoll, then one per obstacle; shape (5 + m, 3)."""
+    m = do.shape[0]
+    out = np.zeros((5 + m, 3))
+    _along(out, 0, _attract(math.sqrt(ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]), R, k_s),
+           ds[0], ds[1], ds[2], False)
+    bound_p = 2.0 * R
+    for j in range(dn.shape[0]):
+        v0, v1, v2 = dn[j, 0], dn[j, 1], dn[j, 2]
+        dist = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        _along(out, 1, _repulse(dist, bound_p, k_p, d_min), v0, v1, v2, True)
+        _along(out, 2, _repulse(dist, d_c, k_c, d_min), v0, v1, v2, True)
+    de_norm = math.sqrt(de[0] * de[0] + de[1] * de[1] + de[2] * de[2])
+    _along(out, 3, _attract(de_norm, ws_max, k_ws), de[0], de[1], de[2], False)
+    _along(out, 4, _repulse(de_norm, ws_min, k_ra, d_min), de[0], de[1], de[2], False)
+    for j in range(m):
+        v0, v1, v2 = do[j, 0], do[j, 1], do[j, 2]
+        dist = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        _along(out, 5 + j, _repulse(dist - radii[j], d_o, k_o, d_min), v0, v1, v2, False)
+    return out
+
+
+@njit(cache=True)
+def track_update(tracks, returns, gate):
+    """One period of :meth:`study.vehicle.estimation.ObstacleTracker.update`: returns the new tracks.
+
+    ``returns`` rows with a non-finite entry are skipped. A return joins the nearest live track
+    (first of equal distances) closer than ``gate``, else the first new group whose first return
+    is closer than ``gate``, else opens a group; each track and group keeps its return nearest to
+    the vehicle (first of equal ones); new groups fill the free rows in order.
+    """
+    n = tracks.shape[0]
+    m = returns.shape[0]
+    live = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        live[k] = np.isfinite(tracks[k, 0]) and np.isfinite(tracks[k, 1]) and np.isfinite(tracks[k, 2])
+    new = np.full((n, 3), np.nan)
+    best = np.full(n, np.inf)
+    first = np.empty((m, 3))                 # each new group's first return
+    gbest = np.empty((m, 3))                 # and its return nearest to the vehicle
+    gnorm = np.empty(m)
+    n_groups = 0
+    for i in range(m):
+        q = returns[i]
+        if not (np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(q[2])):
+            continue
+        qq = q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
+        j = -1
+        dj = np.inf
+        for k in range(n):
+            if live[k]:
+                v = q - tracks[k]
+                d = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+                if j < 0 or d < dj:
+                    j, dj = k, d
+        if j >= 0 and dj < gate:
+            if qq < best[j]:
+                best[j] = qq
+                new[j] = q
+            continue
+        placed = False
+        for g in range(n_groups):
+            v = q - first[g]
+            if math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) < gate:
+                if qq < gnorm[g]:
+                    gnorm[g] = qq
+                    gbest[g] = q
+                placed = True
+                break
+        if not placed:
+            first[n_groups] = q
+            gbest[n_groups] = q
+            gnorm[n_groups] = qq
+            n_groups += 1
+    g = 0
+    for k in range(n):
+        if g >= n_groups:
+            break
+        if not (np.isfinite(new[k, 0]) and np.isfinite(new[k, 1]) and np.isfinite(new[k, 2])):
+            new[k] = gbest[g]
+            g += 1
+    return new

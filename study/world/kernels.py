@@ -1,0 +1,75 @@
+"""Compiled kernels of the simulated sensors' per-period arithmetic (issue [speed]).
+
+The same equations as the Python methods that call them, compiled with numba (``njit``, cached
+on disk next to this file); the random draws stay in the calling method (the same generator
+calls, so the same numbers for a seed). ``tests/test_kernels.py`` compares each kernel with the
+array formula it replaces.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _transpose_apply(R, v):
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = R[0, i] * v[0] + R[1, i] * v[1] + R[2, i] * v[2]
+    return out
+
+
+@njit(cache=True)
+def imu_sample(R, accel_world, omega_body, g_E, acc_bias, gyro_bias, sigma_acc, sigma_gyro, sigma_mag,
+               H_N, W, H_d, noise):
+    """One IMU sample of one vehicle (eq. 39-41, as :meth:`study.world.sensors.Imu.measure`):
+    ``noise`` (3, 3) holds the standard normal draws of the accelerometer, gyroscope and magnetometer."""
+    acc = _transpose_apply(R, accel_world - g_E) + acc_bias + sigma_acc * noise[0]
+    gyro = omega_body + gyro_bias + sigma_gyro * noise[1]
+    h_b = _transpose_apply(R, H_N)
+    mag = W @ h_b + H_d + sigma_mag * noise[2]
+    return acc, gyro, mag
+
+
+@njit(cache=True)
+def sonar_ping(p, R, u_body, centres, radii, half, min_range, max_range):
+    """Range of the first echo of one beam (as ``study.world.sensors.ScanningSonar._ping``); NaN = none."""
+    u = R @ u_body
+    best = math.inf
+    for k in range(centres.shape[0]):
+        v = centres[k] - p
+        r = radii[k]
+        dist = math.sqrt(v @ v)
+        if dist <= r:
+            return math.nan
+        psi = math.acos(max(-1.0, min(1.0, (v @ u) / dist)))
+        alpha = math.asin(r / dist)
+        if psi > alpha + half:
+            continue
+        phi = max(psi - half, 0.0)
+        s = dist * math.sin(phi)
+        if s > r:
+            continue
+        rng_hit = dist * math.cos(phi) - math.sqrt(max(r * r - s * s, 0.0))
+        best = min(best, rng_hit)
+    if not (min_range <= best <= max_range):
+        return math.nan
+    return best
+
+
+@njit(cache=True)
+def sonar_sweep(sectors, angles, p, R, centres, radii, half, min_range, max_range, sigma, noise, t,
+                returns, stamps):
+    """Ping ``sectors`` (unique indices) and update the held ``returns`` and ``stamps`` in place."""
+    for k in sectors:
+        a = angles[k]
+        u_b = np.array([math.cos(a), math.sin(a), 0.0])
+        rho = sonar_ping(p, R, u_b, centres, radii, half, min_range, max_range)
+        if math.isfinite(rho):
+            returns[k] = (rho + sigma * noise[k]) * u_b
+            stamps[k] = t
+        else:
+            returns[k] = np.nan
+            stamps[k] = np.nan
