@@ -42,6 +42,7 @@ from mbs_models.rotations import rot_x, rot_y, rot_z, rotation_to_rpy, rpy_to_ro
 from mbs_models.hydro_coefficients import (HydroCoefficients, box_coefficients, cylinder_coefficients,
                                           frame_coefficients, frame_inertia)
 from mbs_models.hydrodynamics import HydroLoads, euler_parameters_to_rotation
+from mbs_models import kernels
 
 DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
@@ -175,9 +176,11 @@ class Model:
         child = local[:, :, :3, 3] - np.stack([a_, np.zeros(7), d], axis=1)[None]       # joint k in link k's body frame
         frames = grasp_frames(self.parameters, n)
         lay = {"ltg": ltg, "qref": np.asarray(sd.GetODE2Coordinates(configuration=exu.ConfigurationType.Reference)),
-               "n": n, "local_R": local[:, :, :3, :3], "local_p": local[:, :, :3, 3], "child": child,
-               "cog": np.array([v.cog_offset for v in self.vehicles]), "base_R": self.base_in_vehicle[:3, :3],
-               "base_p": self.base_in_vehicle[:3, 3], "grasp_R": frames[:, :3, :3], "grasp_p": frames[:, :3, 3]}
+               "n": n, "local_R": np.ascontiguousarray(local[:, :, :3, :3]),
+               "local_p": np.ascontiguousarray(local[:, :, :3, 3]), "child": child,
+               "cog": np.array([v.cog_offset for v in self.vehicles]), "base_R": np.ascontiguousarray(self.base_in_vehicle[:3, :3]),
+               "base_p": np.ascontiguousarray(self.base_in_vehicle[:3, 3]),
+               "grasp_R": np.ascontiguousarray(frames[:, :3, :3]), "grasp_p": np.ascontiguousarray(frames[:, :3, 3])}
         self._vlayout = lay
         return lay
 
@@ -212,6 +215,17 @@ class Model:
         ``vehicle_omega`` (n,3; omega in the body frame), ``ee_T`` (n,4,4), ``object_T`` (4,4) and
         ``theta`` (n,7).
         """
+        L = self._state_layout()
+        sd = self.mbs.systemData
+        q = (L["qref"] + sd.GetODE2Coordinates())[L["ltg"]]
+        veh, vel, acc, omega, ee, obj = kernels.kinematic_state(
+            q, sd.GetODE2Coordinates_t()[L["ltg"]], sd.GetODE2Coordinates_tt()[L["ltg"]], len(self.vehicles),
+            L["cog"], L["ee_local"])
+        return {"vehicle_T": veh, "vehicle_vel": vel, "vehicle_acc": acc, "vehicle_omega": omega, "ee_T": ee,
+                "object_T": obj, "theta": sd.GetDataCoordinates()[L["turns"]]}
+
+    def _kinematic_state_arrays(self) -> dict:
+        """:meth:`kinematic_state` in numpy array operations (the reference of its compiled kernel)."""
         L = self._state_layout()
         sd = self.mbs.systemData
         n = len(self.vehicles)
@@ -257,6 +271,14 @@ class Model:
         Computed for all bodies at once from the coordinate vector (the node of every rigid body is
         its reference point), the same quantities as reading every body pose one by one.
         """
+        L = self._violation_layout()
+        q = (L["qref"] + np.asarray(self.mbs.systemData.GetODE2Coordinates()))[L["ltg"]]      # (1+n+7n, 7)
+        jp, ja, gp, gr = kernels.constraint_violation(q, L["n"], L["local_R"], L["local_p"], L["child"], L["cog"],
+                                                      L["base_R"], L["base_p"], L["grasp_R"], L["grasp_p"])
+        return {"joint_position": jp, "joint_axis": ja, "grasp_position": gp, "grasp_rotation": gr}
+
+    def _constraint_violation_arrays(self) -> dict:
+        """:meth:`constraint_violation` in numpy array operations (the reference of its compiled kernel)."""
         L = self._violation_layout()
         n = L["n"]
         q = (L["qref"] + np.asarray(self.mbs.systemData.GetODE2Coordinates()))[L["ltg"]]      # (1+n+7n, 7)

@@ -73,3 +73,63 @@ def sonar_sweep(sectors, angles, p, R, centres, radii, half, min_range, max_rang
         else:
             returns[k] = np.nan
             stamps[k] = np.nan
+
+
+@njit(cache=True)
+def obstacle_vectors(p, centres, radii, max_range):
+    """True rows obstacle surface point -> vehicle at ``p``, NaN beyond ``max_range`` (as
+    :meth:`study.world.world.World.ideal_obstacle_vectors`)."""
+    m = centres.shape[0]
+    out = np.full((m, 3), np.nan)
+    for k in range(m):
+        v = p - centres[k]
+        dist = math.sqrt(v @ v)
+        if dist - radii[k] <= max_range:
+            out[k] = v * (1.0 - radii[k] / dist)
+    return out
+
+
+@njit(cache=True)
+def estimation_errors(positions, i, neighbours, d_neighbours, d_ee, p_ee, d_obstacles, centres, radii,
+                      max_range, scanning, thrust):
+    """The error columns of one vehicle's time-series row (:func:`study.world.runner._row`).
+
+    Returns ``(dnb_err, dnb_rms, dee_err, dobs_err (m,), thrust_max)``: the largest and rms error of
+    the neighbour vectors against the true ``p_i - p_j``, the error of ``d_ee`` against
+    ``p_i - p_ee``, the error of each obstacle row against the true vector (with a scanning head,
+    of the nearest track to each obstacle, NaN if none), and the largest thrust magnitude.
+    """
+    p = positions[i]
+    k = neighbours.shape[0]
+    dnb_err = dnb_rms = np.nan
+    if k:
+        big = -np.inf
+        ss = 0.0
+        for r in range(k):
+            j = neighbours[r]
+            e0 = d_neighbours[r, 0] - (p[0] - positions[j, 0])
+            e1 = d_neighbours[r, 1] - (p[1] - positions[j, 1])
+            e2 = d_neighbours[r, 2] - (p[2] - positions[j, 2])
+            e = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+            big = max(big, e)
+            ss += e * e
+        dnb_err, dnb_rms = big, math.sqrt(ss / k)
+    v = d_ee - (p - p_ee)
+    dee_err = math.sqrt(v @ v)
+    ideal = obstacle_vectors(p, centres, radii, max_range)
+    m = ideal.shape[0]
+    dobs = np.full(m, np.nan)
+    for o in range(m):
+        if scanning:
+            best = np.inf
+            for r in range(d_obstacles.shape[0]):
+                w = d_obstacles[r] - ideal[o]
+                e = math.sqrt(w @ w)
+                if e < best:            # NaN rows never win: nanmin over the tracks
+                    best = e
+            if best < np.inf:
+                dobs[o] = best
+        else:
+            w = d_obstacles[o] - ideal[o]
+            dobs[o] = math.sqrt(w @ w)
+    return dnb_err, dnb_rms, dee_err, dobs, np.abs(thrust).max()

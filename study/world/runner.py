@@ -7,7 +7,6 @@ speed) stops with a message naming the time and the cause and keeps the results 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import tempfile
@@ -22,6 +21,7 @@ import pandas as pd
 from mbs_models.system import rotation_to_rpy
 from study import exits
 from study.parameters import ParameterError, load_parameters
+from study.world import kernels
 from study.world.recorder import Recorder
 from study.world.scenario import Scenario, ScenarioError, check_duration, load_scenario
 from study.world.world import World
@@ -119,11 +119,6 @@ def _row_keys(world: World) -> dict:
     return keys
 
 
-def _norm(v) -> float:
-    """Euclidean norm of a 3-vector: ``np.linalg.norm``'s own arithmetic (sqrt of the dot product)."""
-    return math.sqrt(v.dot(v))
-
-
 def _row(world: World, t: float, truth: dict) -> dict:
     """One time-series row (the columns of :func:`columns`) from the truth and the agents' outputs."""
     n = world.n
@@ -138,31 +133,26 @@ def _row(world: World, t: float, truth: dict) -> dict:
     gd = world.scenario.trajectory(t)
     row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
     grasp = world.model.grasp_load_norms().tolist()       # force and torque of each weld
-    scanning = getattr(world, "scanning", False)
-    n_obs = len(world.obstacle_radii)
+    scanning = bool(getattr(world, "scanning", False))
+    positions = np.array([T[:3, 3] for T in poses])
+    centres, radii, max_range = world.obstacle_centres, world.obstacle_radii, world.sensor_params.echo_max_range
     for i, out in enumerate(world.outputs):
         f = out.forces
         stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f.obstacles.ravel(), f.total])
         row.update(zip(keys["forces"][i], stacked.tolist()))
         row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
         v = f"v{i+1}_"
-        p_i = poses[i][:3, 3]
-        errs = [_norm(d - (p_i - poses[j][:3, 3])) for j, d in out.d_neighbours.items()]
-        row[v + "dnb_err"] = max(errs) if errs else np.nan
-        row[v + "dnb_rms"] = float(np.sqrt(np.mean(np.square(errs)))) if errs else np.nan
-        row[v + "dee_err"] = _norm(out.d_ee - (p_i - truth["ee"][i][:3, 3]))
-        if n_obs:
-            ideal = world.ideal_obstacle_vectors(p_i)
-            if scanning:
-                # unlabelled returns: a track row is not tied to an obstacle; score the nearest track
-                errs = np.sqrt(np.square(out.d_obstacles[None, :, :] - ideal[:, None, :]).sum(axis=2))
-                errs = np.where(np.isnan(errs), np.inf, errs).min(axis=1)      # nanmin over the tracks
-                errs = np.where(np.isinf(errs), np.nan, errs)
-            else:
-                errs = np.sqrt(np.square(out.d_obstacles - ideal).sum(axis=1))
-            row.update(zip(keys["dobs"][i], errs.tolist()))
+        nb = out.d_neighbours
+        d_nb = np.array(list(nb.values()), dtype=float).reshape(-1, 3)
+        # estimation errors against the truth (ideal obstacle vectors as World.ideal_obstacle_vectors), compiled
+        dnb_err, dnb_rms, dee_err, dobs, thrust_max = kernels.estimation_errors(
+            positions, i, np.array(list(nb), dtype=np.int64), d_nb, np.asarray(out.d_ee, float),
+            truth["ee"][i][:3, 3], np.asarray(out.d_obstacles, float).reshape(-1, 3), centres, radii, max_range,
+            scanning, out.thrust)
+        row[v + "dnb_err"], row[v + "dnb_rms"], row[v + "dee_err"] = dnb_err, dnb_rms, dee_err
+        row.update(zip(keys["dobs"][i], dobs.tolist()))
         row[v + "saturated"] = float(out.saturated)
-        row[v + "thrust_max"] = float(np.max(np.abs(out.thrust)))
+        row[v + "thrust_max"] = thrust_max
         row[v + "grasp_force"], row[v + "grasp_torque"] = grasp[i]
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])

@@ -26,7 +26,6 @@ and messages carry their sender's clock (zero offsets and drifts by default).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import exudyn as exu
@@ -34,6 +33,7 @@ import exudyn as exu
 from mbs_models import build_system
 from mbs_models.system import grasp_frames, rotation_to_rpy
 from study.vehicle.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
+from study.world import kernels
 from study.world.thrusters import ThrusterDynamics
 from study.vehicle import estimation as est
 from study.parameters.network import SURFACE
@@ -156,13 +156,8 @@ class World:
     def ideal_obstacle_vectors(self, p_i) -> np.ndarray:
         """True vectors obstacle surface point -> vehicle at position ``p_i`` (rows; NaN beyond the
         echosounder's range), the ``d_obstacles`` of :meth:`ideal_distances`."""
-        d_obs = np.full((len(self.obstacle_radii), 3), np.nan)
-        for k, (c, r) in enumerate(zip(self.obstacle_centres, self.obstacle_radii)):
-            v = p_i - c
-            dist = math.sqrt(v.dot(v))                  # np.linalg.norm's arithmetic, without its overhead
-            if dist - r <= self.sensor_params.echo_max_range:
-                d_obs[k] = v * (1.0 - r / dist)          # surface point -> vehicle
-        return d_obs
+        return kernels.obstacle_vectors(np.asarray(p_i, float), self.obstacle_centres, self.obstacle_radii,
+                                        self.sensor_params.echo_max_range)
 
     # -- one control period -------------------------------------------------------------
     def control_step(self, t: float, truth: dict) -> None:
