@@ -86,7 +86,8 @@ def kinematic_state(q, q_t, q_tt, n, cog, ee_local):
     omega = np.empty((n, 3))
     ee = np.empty((n, 4, 4))
     for i in range(n):
-        veh[i, :3, 3] -= T[1 + i, :3, :3] @ cog[i]
+        for r in range(3):
+            veh[i, r, 3] -= T[1 + i, r, 0] * cog[i, 0] + T[1 + i, r, 1] * cog[i, 1] + T[1 + i, r, 2] * cog[i, 2]
         e0, e1, e2, e3 = q[1 + i, 3], q[1 + i, 4], q[1 + i, 5], q[1 + i, 6]
         d0, d1, d2, d3 = q_t[1 + i, 3], q_t[1 + i, 4], q_t[1 + i, 5], q_t[1 + i, 6]
         omega[i, 0] = 2.0 * (-e1 * d0 + e0 * d1 + e3 * d2 - e2 * d3)

@@ -256,17 +256,24 @@ class Schedule:
         F = self.frame
         m_lo = 0 if t_prev is None else max(0, math.floor(t_prev / F + _EVENT_EPS) - 1)
         m_hi = math.floor(t / F + _EVENT_EPS)
+        hi = t + _EVENT_EPS * max(1.0, abs(t))
+        lo = -math.inf if t_prev is None else t_prev + _EVENT_EPS * max(1.0, abs(t_prev))
+        slots = self.__dict__.get("_slot_rows")
+        if slots is None:                 # per slot: start, Event fields, whether it needs a USBL frame
+            slots = [(sl.start, sl.kind, sl.src, sl.dst, sl.kind in ("usbl_ping", "usbl_reply")) for sl in self.slots]
+            self._slot_rows = slots
+        usbl_frames = self.__dict__.setdefault("_usbl_frames", {})
         for m in range(m_lo, m_hi + 1):
-            usbl = self._usbl_frame(m)
-            for s in self.slots:
-                if s.kind in ("usbl_ping", "usbl_reply") and not usbl:
+            usbl = usbl_frames.get(m)
+            if usbl is None:
+                usbl = usbl_frames[m] = self._usbl_frame(m)
+            t0 = m * F
+            for start, kind, src, dst, needs_usbl in slots:
+                if needs_usbl and not usbl:
                     continue
-                te = m * F + s.start
-                if te > t + _EVENT_EPS * max(1.0, abs(t)):
-                    continue
-                if t_prev is not None and te <= t_prev + _EVENT_EPS * max(1.0, abs(t_prev)):
-                    continue
-                out.append(Event(te, s.kind, s.src, s.dst))
+                te = t0 + start
+                if lo < te <= hi:
+                    out.append(Event(te, kind, src, dst))
         return out
 
     def due(self, t_prev: float | None, t: float) -> list[tuple[str, int]]:

@@ -16,11 +16,12 @@ vectors (eq. 21-22) -> potential forces (eq. 1-15) -> vehicle controller (Fig. 1
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from mbs_models import arm as arm_kin
+from study.vehicle import kernels
 from study.vehicle import estimation as est
 from study.vehicle.controllers import ArmController, ThrusterAllocator, VehicleController
 from study.vehicle.protocol import Inbox, Outbox
@@ -157,6 +158,11 @@ class VehicleAgent:
         self._arm_ctrl = ArmController(k.dh, k.control)
         self._T_des = None
         self._saturated = False
+        self._dh = kernels.dh_arrays(k.dh)
+        self._T_vb = np.array(k.T_vehicle_base, dtype=float)
+        self._T_og = np.array(k.T_object_grasp, dtype=float)
+        self._gravity = np.array([0.0, 0.0, k.g])
+        self._feedforward = np.array([0.0, 0.0, k.weight_feedforward])
 
     # -- messages ------------------------------------------------------------------
     def _read_inbox(self, t, R_wv, eta_obj, R_ov):
@@ -208,9 +214,10 @@ class VehicleAgent:
             self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
         att = self._mahony.update(r.gyro, r.acc, mag, dt)
         R_wv = att.R
-        T_base_ee = arm_kin.forward_kinematics(np.asarray(r.q, float), k.dh)     # once for eq. 16 and 21
-        eta_obj, R_ov = est.vehicle_in_object_frame(r.q, k.dh, k.T_vehicle_base, k.T_object_grasp, T_base_ee)
-        p_ee_v = est.end_effector_in_vehicle_frame(r.q, k.dh, k.T_vehicle_base, T_base_ee)
+        # eq. 16 and 21 from one forward kinematics (compiled: estimation.vehicle_in_object_frame and
+        # end_effector_in_vehicle_frame in one kernel)
+        T_base_ee, eta_obj, R_ov, p_ee_v = kernels.arm_geometry(np.asarray(r.q, float), *self._dh, self._T_vb,
+                                                                self._T_og)
         if self._T_des is None:             # the predefined end-effector pose: the grasp seen at t = 0
             self._T_des = T_base_ee.copy()
 
@@ -225,12 +232,14 @@ class VehicleAgent:
         self._t_prev = t
 
         # world position: horizontal propagator + depth from pressure (eq. 45)
-        accel_world = R_wv @ np.asarray(r.acc, float) + np.array([0.0, 0.0, k.g])   # eq. 39 inverted
+        accel_world = R_wv @ np.asarray(r.acc, float) + self._gravity   # eq. 39 inverted
         self._prop.predict(t, accel_world[:2])
         self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
         position = self._prop.position()
 
-        d_nb = {j: est.neighbour_vectors_world(eta_obj, e, R_wv, R_ov)[0] for j, e in self._others_obj.items()}
+        others = self._others_obj
+        d_nb = (dict(zip(others, kernels.neighbour_vectors(eta_obj, np.array(list(others.values())), R_wv, R_ov)))
+                if others else {})                                   # eq. 17-18, every neighbour at once
         if k.mode == "ideal" and r.ideal is not None:
             R_use = r.ideal.R_wv
             d_swarm = r.ideal.d_swarm
@@ -240,7 +249,7 @@ class VehicleAgent:
         else:
             R_use = R_wv
             gd = self._desired_position(t)
-            d_swarm = None if (gd is None or not np.all(np.isfinite(position))) else position - gd
+            d_swarm = None if (gd is None or not all(map(math.isfinite, position.tolist()))) else position - gd
             d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
             d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
             if not k.n_obstacles:
@@ -248,21 +257,20 @@ class VehicleAgent:
             elif r.echo_returns is not None:
                 # unlabelled held returns -> world frame, own motion since each ping removed (velocity of the
                 # propagator times the return's age), then associated with the obstacle tracks
-                rel = np.asarray(r.echo_returns, float) @ R_wv.T
-                vel = self._prop.velocity()
-                rel = rel - np.asarray(r.echo_ages, float)[:, None] * vel[None, :]
+                rel = kernels.echo_rows(np.asarray(r.echo_returns, float), np.asarray(r.echo_ages, float), R_wv,
+                                        self._prop.velocity())
                 d_obs = -self._tracker.update(rel)          # eq. 22 direction: surface point -> vehicle
             else:
                 d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3)
         d_obs_est = d_obs.copy()
-        d_obs = np.where(np.isfinite(d_obs), d_obs, _FAR)
+        d_obs = kernels.finite_or(d_obs, _FAR)           # np.where(np.isfinite(d_obs), d_obs, _FAR)
         # Object-Environment layer: box known a priori, own pose in the object frame (eq. 16), own echoes
         obj_env = (None if k.object_half_sizes is None else
                    object_environment_from_vehicle(k.object_half_sizes, eta_obj, R_ov, R_use, d_obs_est))
         forces = vehicle_forces(np.zeros(3) if d_swarm is None else d_swarm, d_neighbours, d_ee, d_obs,
                                 k.gains, np.zeros(len(d_obs)), object_environment=obj_env)
 
-        f_world = forces.total + np.array([0.0, 0.0, k.weight_feedforward])
+        f_world = forces.total + self._feedforward
         wrench = self._vehicle_ctrl.step("transport", R_use, r.gyro, rpy_setpoint=k.rpy_setpoint,
                                          force_world=f_world, integrate=not self._saturated)
         S, achieved = self._alloc.allocate(wrench)

@@ -140,6 +140,8 @@ def compensate_magnetometer(m, W, H_d) -> np.ndarray:
     """
     m = _vectors(m, "m")
     W = np.asarray(W, dtype=float)
+    if m.shape == (3,):              # one reading: the same LAPACK solve, compiled (study.vehicle.kernels)
+        return kernels.solve(W, m - np.asarray(H_d, dtype=float))
     return np.linalg.solve(W, (m - np.asarray(H_d, dtype=float)).T).T
 
 
@@ -357,11 +359,11 @@ class MahonyFilter:
         """
         dt = _positive(dt, "dt")
         use_mag = mag is not None
-        self.q, self.bias, R = kernels.mahony_step(
+        self.q, self.bias, R, rpy = kernels.mahony_step(
             self.q, self.bias, np.asarray(gyro, dtype=float).reshape(3), np.asarray(acc, dtype=float).reshape(3),
             np.asarray(mag, dtype=float).reshape(3) if use_mag else self._no_mag, use_mag, self.kp, self.ki,
             self.w_acc, self.w_mag, self.mag_direction, _MAG_CODES[self.mag_reference], dt)
-        return Attitude(R, matrix_to_rpy(R))
+        return Attitude(R, rpy)
 
     def _update_python(self, gyro, acc, mag, dt: float) -> Attitude:
         """:meth:`update` in numpy: the reference of the compiled kernel (tests/test_kernels.py)."""

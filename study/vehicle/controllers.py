@@ -424,9 +424,7 @@ class VehicleController:
 
         self.attitude_pid.step(rpy_setpoint, rpy, rate=omega, integrate=integrate)
         pid = self.attitude_pid
-        moment = kernels.attitude_moment(rpy, pid.p_term + pid.i_term, pid.d_term)    # W^-T (P + I) + D
-
-        wrench = np.concatenate([R.T @ f_world, moment])
+        wrench = kernels.transport_wrench(R, f_world, rpy, pid.p_term + pid.i_term, pid.d_term)   # [R^T F; W^-T (P + I) + D]
         if wrench_ff is not None:
             wrench = wrench + np.asarray(wrench_ff, dtype=float).reshape(6)
         return wrench
@@ -559,13 +557,13 @@ class ThrusterAllocator:
             The wrench they produce, ``H S``.
         """
         tau = np.asarray(tau, dtype=float).reshape(6)
-        if not np.all(np.isfinite(tau)):
+        S, wrench, feasible, finite = kernels.allocate_direct(self.H_pinv, self.H, tau, self.max_thrust, 1e-12)
+        if not finite:
             raise ValueError(f"ThrusterAllocator.allocate: non-finite demand {tau}")
-        S = self.H_pinv @ tau
         self.force_scale = self.torque_scale = 1.0
         self.saturated = False
-        if self._feasible(S):
-            return S, self.H @ S
+        if feasible:                          # case 1 (the check of _feasible, compiled)
+            return S, wrench
         force = np.concatenate([tau[:3], np.zeros(3)])
         moment = np.concatenate([np.zeros(3), tau[3:]])
         s, S_lp = self._max_scale(moment, force)

@@ -99,6 +99,9 @@ def obstacle_vectors_world(surface_vectors_body, R_wv) -> np.ndarray:
     return -(s @ R_wv.T)
 
 
+_NO_ACCEL = np.zeros(2)
+
+
 @dataclass
 class PositionPropagator:
     """Own world position between external fixes (the propagation eq. 19 leaves open).
@@ -130,6 +133,19 @@ class PositionPropagator:
 
     def predict(self, t: float, accel_xy=None) -> None:
         """Propagate to time ``t`` with the world horizontal acceleration ``accel_xy`` (held since the last call)."""
+        if self.x is None or self.t is None:
+            self.t = t
+            return
+        dt = t - self.t
+        if dt <= 0:
+            return
+        use = accel_xy is not None
+        self.x, self.P = kernels.kf_predict(self.x, self.P, float(dt), float(self.accel_sigma),
+                                            np.asarray(accel_xy, float) if use else _NO_ACCEL, use)
+        self.t = t
+
+    def _predict_python(self, t: float, accel_xy=None) -> None:
+        """:meth:`predict` in numpy: the reference of its compiled kernel (tests/test_kernels.py)."""
         if self.x is None or self.t is None:
             self.t = t
             return

@@ -229,7 +229,8 @@ MAG_KNOWN, MAG_HORIZONTAL, MAG_HEADING = 0, 1, 2
 def mahony_step(q, bias, gyro, acc, mag, use_mag, kp, ki, w_acc, w_mag, mag_direction, reference, dt):
     """One step of the explicit complementary filter (as :meth:`study.vehicle.attitude.MahonyFilter.update`).
 
-    Returns ``(q, bias, R)``: the new quaternion ``[w, x, y, z]``, gyro-bias estimate and rotation.
+    Returns ``(q, bias, R, rpy)``: the new quaternion ``[w, x, y, z]``, gyro-bias estimate, rotation
+    and its roll, pitch, yaw.
     ``use_mag`` False leaves the magnetometer out; ``reference`` is one of the ``MAG_*`` codes.
     """
     R = _quat_to_matrix(q)
@@ -264,7 +265,8 @@ def mahony_step(q, bias, gyro, acc, mag, use_mag, kp, ki, w_acc, w_mag, mag_dire
                         aw * by - ax * bz + ay * bw + az * bx,
                         aw * bz + ax * by - ay * bx + az * bw])
         q = out / math.sqrt(out @ out)
-    return q, bias, _quat_to_matrix(q)
+    R = _quat_to_matrix(q)
+    return q, bias, R, rotation_to_rpy(R)
 
 
 @njit(cache=True)
@@ -444,3 +446,103 @@ def track_update(tracks, returns, gate):
             new[k] = gbest[g]
             g += 1
     return new
+
+
+def dh_arrays(dh) -> tuple:
+    """The DH table as the writable float arrays the kernels take: ``(a, d, cos alpha, sin alpha, theta_offset)``."""
+    return (np.array(dh.a, dtype=float), np.array(dh.d, dtype=float), np.cos(dh.alpha), np.sin(dh.alpha),
+            np.array(dh.theta_offset, dtype=float))
+
+
+@njit(cache=True)
+def arm_geometry(q, a, d, ca, sa, offset, T_vehicle_base, T_object_grasp):
+    """Eq. 16 and 21 from the joints: ``(T_base_ee, eta_obj, R_ov, p_ee_v)`` (as
+    ``mbs_models.arm.forward_kinematics``, ``estimation.vehicle_in_object_frame`` and
+    ``estimation.end_effector_in_vehicle_frame``)."""
+    T_be = link_transforms(q, a, d, ca, sa, offset)[_NJ].copy()
+    T_ve = T_vehicle_base @ T_be
+    R_ov = np.empty((3, 3))              # R_og R_ve^T
+    for r in range(3):
+        for c in range(3):
+            R_ov[r, c] = (T_object_grasp[r, 0] * T_ve[c, 0] + T_object_grasp[r, 1] * T_ve[c, 1]
+                          + T_object_grasp[r, 2] * T_ve[c, 2])
+    p_ee_v = T_ve[:3, 3].copy()
+    eta = np.empty(3)
+    for r in range(3):
+        eta[r] = T_object_grasp[r, 3] - (R_ov[r, 0] * p_ee_v[0] + R_ov[r, 1] * p_ee_v[1] + R_ov[r, 2] * p_ee_v[2])
+    return T_be, eta, R_ov, p_ee_v
+
+
+@njit(cache=True)
+def neighbour_vectors(eta_own, eta_others, R_wv, R_ov):
+    """Eq. 17-18 for every neighbour row (as :func:`study.vehicle.estimation.neighbour_vectors_world`)."""
+    d_obj = eta_own.reshape(1, 3) - eta_others
+    return d_obj @ (R_wv @ R_ov.T).T
+
+
+@njit(cache=True)
+def solve(A, b):
+    """``A^-1 b`` by LAPACK's gesv, as ``numpy.linalg.solve``."""
+    return np.linalg.solve(A, b)
+
+
+@njit(cache=True)
+def kf_predict(x, P, dt, accel_sigma, accel, use_accel):
+    """Prediction of :meth:`study.vehicle.estimation.PositionPropagator.predict` over ``dt`` > 0."""
+    F = np.array([[1.0, dt], [0.0, 1.0]])
+    s2 = accel_sigma ** 2
+    Qn = np.array([[s2 * (dt ** 4 / 4), s2 * (dt ** 3 / 2)], [s2 * (dt ** 3 / 2), s2 * dt ** 2]])
+    x = x @ F.T
+    if use_accel:
+        x[:, 0] += 0.5 * dt * dt * accel
+        x[:, 1] += dt * accel
+    P2 = np.empty_like(P)
+    for k in range(P.shape[0]):
+        P2[k] = F @ P[k] @ F.T + Qn
+    return x, P2
+
+
+@njit(cache=True)
+def echo_rows(returns_body, ages, R_wv, velocity):
+    """Held sonar returns in the world frame with the own motion since each ping removed (agent, eq. 22)."""
+    rel = returns_body @ R_wv.T
+    for k in range(rel.shape[0]):
+        rel[k] -= ages[k] * velocity
+    return rel
+
+
+@njit(cache=True)
+def finite_or(rows, far):
+    """``np.where(np.isfinite(rows), rows, far)`` for rows of 3-vectors."""
+    out = rows.copy()
+    for k in range(rows.shape[0]):
+        for c in range(3):
+            if not np.isfinite(rows[k, c]):
+                out[k, c] = far[c]
+    return out
+
+
+@njit(cache=True)
+def transport_wrench(R, force_world, rpy, p_plus_i, d_term):
+    """Body wrench of the transport mode (Fig. 13): ``[R^T F_world; W(rpy)^-T (P + I) + D]``."""
+    out = np.empty(6)
+    for c in range(3):
+        out[c] = R[0, c] * force_world[0] + R[1, c] * force_world[1] + R[2, c] * force_world[2]
+    out[3:] = attitude_moment(rpy, p_plus_i, d_term)
+    return out
+
+
+@njit(cache=True)
+def allocate_direct(H_pinv, H, tau, max_thrust, tol):
+    """Minimum-norm thrusts ``S = H^+ tau`` and ``H S``; ``(S, H S, within bounds, tau finite)``
+    (case 1 of :class:`study.vehicle.controllers.ThrusterAllocator`)."""
+    finite = True
+    for c in range(tau.shape[0]):
+        if not np.isfinite(tau[c]):
+            finite = False
+    S = H_pinv @ tau
+    ok = True
+    for k in range(S.shape[0]):
+        if not abs(S[k]) <= max_thrust[k] * (1.0 + tol):
+            ok = False
+    return S, H @ S, ok, finite

@@ -107,7 +107,7 @@ FIGURE_CURVES: Mapping[str, tuple[str, ...]] = {
 # ----------------------------------------------------------------------------
 def _positive(name: str, value) -> float:
     value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
+    if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} must be a finite positive number, got {value!r}")
     return value
 
@@ -774,10 +774,8 @@ class PotentialForces:
         rows = np.array(rows, dtype=float)
         rows.setflags(write=False)
         self = object.__new__(cls)
-        for k, name in enumerate(("swarm", "polygon", "collisions", "ws", "racoll")):
-            object.__setattr__(self, name, rows[k])
-        object.__setattr__(self, "obstacles", rows[5:])
-        object.__setattr__(self, "object_environment", _readonly(object_environment))
+        self.__dict__.update(swarm=rows[0], polygon=rows[1], collisions=rows[2], ws=rows[3], racoll=rows[4],
+                             obstacles=rows[5:], object_environment=_readonly(object_environment))
         return self
 
     @property
@@ -797,9 +795,13 @@ class PotentialForces:
 
     @property
     def total(self) -> np.ndarray:
-        """Sum of all contributions, shape (3,)."""
-        return (self.vehicle_vehicle + self.vehicle_object + self.vehicle_environment
-                + self.object_environment)
+        """Sum of all contributions, shape (3,) (computed once: the fields are read-only)."""
+        total = self.__dict__.get("_total")
+        if total is None:
+            total = _readonly(self.vehicle_vehicle + self.vehicle_object + self.vehicle_environment
+                              + self.object_environment)
+            self.__dict__["_total"] = total
+        return total
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Every contribution by name, each of shape (3,).
@@ -861,12 +863,14 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     do = _rows(d_obstacles, "d_obstacles")
     g = gains
     d_min = _positive("d_min", d_min)
-    radii = np.broadcast_to(np.asarray(obstacle_radii, dtype=float), (do.shape[0],))
-    if np.any(radii < 0.0):
+    radii = np.asarray(obstacle_radii, dtype=float)
+    if radii.shape != (do.shape[0],):
+        radii = np.ascontiguousarray(np.broadcast_to(radii, (do.shape[0],)))
+    if do.shape[0] and radii.min() < 0.0:
         raise ValueError("obstacle_radii must be non-negative")
     # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, compiled
     # (study.vehicle.kernels): the same numbers as the array functions (tests/test_fast_paths.py).
-    rows = kernels.vehicle_force_rows(ds, dn, de, do, np.ascontiguousarray(radii), g.R, g.k_s, g.k_p, g.d_c,
+    rows = kernels.vehicle_force_rows(ds, dn, de, do, radii, g.R, g.k_s, g.k_p, g.d_c,
                                       g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o, d_min)
     if object_environment is None:
         obj_env = np.zeros(3)

@@ -86,8 +86,11 @@ class Trajectory:
     t_start: float = 0.0
 
     def __call__(self, t: float) -> np.ndarray:
-        d = self.end - self.start
-        length = float(np.linalg.norm(d))
+        line = self.__dict__.get("_line")
+        if line is None:                   # the fields are frozen: the direction and length once
+            d = np.asarray(self.end, float) - np.asarray(self.start, float)
+            line = self.__dict__["_line"] = (d, float(np.linalg.norm(d)))
+        d, length = line
         if length == 0.0 or self.speed == 0.0:
             return self.start.copy()
         s = min(max(t - self.t_start, 0.0) * self.speed, length)
