@@ -1,0 +1,239 @@
+"""The compiled kernels (issue [speed]) give the numbers of the Python code they replace.
+
+Each kernel is compared with the Python (numpy or plain-float) implementation kept beside it as its
+reference, on random inputs that reach its branches. Tolerances: the kernels do the same arithmetic,
+sometimes summed in another order (explicit loops instead of BLAS), so agreement is to round-off:
+1e-12 relative on O(1) quantities unless stated.
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from mbs_models import arm
+from study.parameters.control import SCHEMA, TABLE_FILE, ControlParameters
+from study.parameters import read_symbol_table
+from study.paths import PARAMS_DIR
+from study.vehicle import estimation as est
+from study.vehicle import kernels
+from study.vehicle.attitude import MahonyFilter
+from study.vehicle.controllers import PID, ArmController, ThrusterAllocator
+
+RTOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def ctrl() -> ControlParameters:
+    return ControlParameters.from_values(read_symbol_table(PARAMS_DIR / TABLE_FILE, SCHEMA))
+
+
+def _rotation(rng):
+    q = rng.normal(size=4)
+    return kernels._quat_to_matrix(q / np.linalg.norm(q))
+
+
+@pytest.mark.parametrize("nullspace", ["exact", "damped"])
+def test_clik_kernel_matches_the_numpy_joint_rates(params, ctrl, nullspace):
+    dh = arm.DHTable.from_parameters(params)
+    rng = np.random.default_rng(11)
+    c = ArmController(dh, ctrl, nullspace=nullspace)
+    limited = 0
+    for case in range(60):
+        q = rng.uniform(-2.5, 2.5, 7)
+        # a desired pose near the current one (the transport task) or far from it (rate limit, large angles)
+        spread = 0.02 if case % 2 else 1.5
+        T_des = arm.forward_kinematics(q + rng.normal(scale=spread, size=7), dh)
+        got = c.joint_rates(q, T_des)
+        err, w = c.error.copy(), c.w
+        ref = c._joint_rates_python(q, T_des)
+        limited += np.abs(ref).max() >= ctrl.joint_rate_limit * (1 - 1e-12)
+        np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-12, err_msg=f"CLIK joint rates, case {case}")
+        np.testing.assert_allclose(err, c.error, rtol=RTOL, atol=1e-13, err_msg=f"CLIK pose error, case {case}")
+        assert w == pytest.approx(c.w, rel=1e-12), f"manipulability w, case {case}"
+    assert limited > 5, "the cases should reach the joint-rate limit branch"
+
+
+def test_kernel_projection_near_singularity_falls_back_to_the_svd(params):
+    """A rank-deficient Jacobian (two equal columns) takes the SVD branch in both implementations."""
+    from study.vehicle.controllers import kernel_projection
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(6, 7))
+    J[:, 3] = J[:, 2]
+    J[:, 5] = 0.0
+    x = rng.normal(size=7)
+    np.testing.assert_allclose(kernels.kernel_projection(J, x), kernel_projection(J, x), rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("reference", ["known", "horizontal", "heading"])
+def test_mahony_kernel_matches_the_numpy_update(params, reference):
+    rng = np.random.default_rng(3)
+    s = params.sensors
+    a = MahonyFilter.from_parameters(s, R0=_rotation(rng), mag_reference=reference, bias0=[0.01, -0.02, 0.005])
+    b = copy.deepcopy(a)
+    for k in range(200):
+        gyro = rng.normal(scale=0.2, size=3)
+        acc = np.array([0.0, 0.0, -9.81]) + rng.normal(scale=0.5, size=3)
+        mag = None if k % 17 == 0 else rng.normal(size=3) * 40.0
+        if k == 50:
+            acc = np.zeros(3)                     # a zero reading is left out
+        got = a.update(gyro, acc, mag, 0.1)
+        ref = b._update_python(gyro, acc, mag, 0.1)
+        np.testing.assert_allclose(got.R, ref.R, rtol=RTOL, atol=1e-13, err_msg=f"Mahony R, step {k}")
+        np.testing.assert_allclose(got.rpy, ref.rpy, rtol=RTOL, atol=1e-13, err_msg=f"Mahony rpy, step {k}")
+        np.testing.assert_allclose(a.bias, b.bias, rtol=RTOL, atol=1e-15, err_msg=f"Mahony bias, step {k}")
+
+
+@pytest.mark.parametrize("wrap,weight", [(True, 0.6), (False, 1.0), (True, 1.0)])
+def test_pid_kernel_matches_the_numpy_step(wrap, weight):
+    rng = np.random.default_rng(8)
+    a = PID([2.0, 1.0, 3.0], [0.5, 0.0, 0.2], [1.0, 0.3, 0.0], 0.1, integral_limit=[1.0, 2.0, 0.5], wrap=wrap,
+            setpoint_weight=weight)
+    b = copy.deepcopy(a)
+    for k in range(100):
+        r, y = rng.uniform(-4, 4, 3), rng.uniform(-4, 4, 3)
+        rate = None if k % 3 else rng.normal(size=3)
+        rdot = None if k % 5 else rng.normal(size=3)
+        integrate = k % 7 != 0
+        got = a.step(r, y, rate=rate, setpoint_rate=rdot, integrate=integrate)
+        ref = b._step_python(r, y, rate=rate, setpoint_rate=rdot, integrate=integrate)
+        np.testing.assert_allclose(got, ref, rtol=RTOL, atol=1e-13, err_msg=f"PID output, step {k}")
+        np.testing.assert_allclose(a.integral, b.integral, rtol=RTOL, atol=1e-13, err_msg=f"PID integral, step {k}")
+
+
+def test_tracker_kernel_matches_the_python_association(rng):
+    for case in range(40):
+        a = est.ObstacleTracker(rng.integers(1, 4), gate=4.0)
+        b = copy.deepcopy(a)
+        centres = rng.uniform(-15, 15, size=(rng.integers(1, 5), 3))
+        for step in range(6):
+            pts = (centres[rng.integers(len(centres), size=rng.integers(0, 30))]
+                   + rng.normal(scale=1.0, size=(1, 3))).reshape(-1, 3)
+            if len(pts) and step % 2:
+                pts[0] = np.nan                        # a sector without echo
+            np.testing.assert_array_equal(a.update(pts), b._update_python(pts),
+                                          err_msg=f"tracks, case {case} step {step}")
+            centres = centres + rng.normal(scale=0.5, size=centres.shape)
+
+
+def test_kalman_prediction_kernel_matches_the_numpy_prediction(rng):
+    a = est.PositionPropagator(fix_sigma=1.0, accel_sigma=0.05)
+    a.fix(0.0, [1.0, 2.0])
+    b = copy.deepcopy(a)
+    t = 0.0
+    for k in range(50):
+        t += rng.uniform(0.05, 0.5)
+        acc = None if k % 4 == 0 else rng.normal(size=2)
+        a.predict(t, acc)
+        b._predict_python(t, acc)
+        np.testing.assert_allclose(a.x, b.x, rtol=RTOL, atol=1e-13, err_msg=f"state, step {k}")
+        np.testing.assert_allclose(a.P, b.P, rtol=RTOL, atol=1e-15, err_msg=f"covariance, step {k}")
+        if k % 10 == 9:
+            a.fix(t, [0.5, 0.1], t_meas=t - 0.4)
+            b.fix(t, [0.5, 0.1], t_meas=t - 0.4)
+
+
+def test_allocation_direct_case_matches_the_pseudoinverse(params):
+    alloc = ThrusterAllocator(params.thrusters.H, params.thrusters.max_thrust)
+    rng = np.random.default_rng(2)
+    inside = 0
+    for k in range(50):
+        tau = rng.normal(scale=[20, 20, 20, 5, 5, 5]) * (1 if k % 2 else 20)
+        S, wrench = alloc.allocate(tau)
+        S_p = alloc.H_pinv @ tau
+        if np.all(np.abs(S_p) <= alloc.max_thrust):
+            inside += 1
+            np.testing.assert_allclose(S, S_p, rtol=RTOL, atol=1e-12, err_msg=f"thrusts, case {k}")
+            np.testing.assert_allclose(wrench, tau, rtol=1e-9, atol=1e-9, err_msg=f"wrench, case {k}")
+            assert not alloc.saturated
+        else:
+            assert alloc.saturated and np.all(np.abs(S) <= alloc.max_thrust * (1 + 1e-9)), f"bounds, case {k}"
+    assert 5 < inside < 45, "both allocation cases should be reached"
+    with pytest.raises(ValueError, match="non-finite"):
+        alloc.allocate([np.nan, 0, 0, 0, 0, 0])
+
+
+def test_arm_geometry_kernel_matches_eq_16_and_21(params):
+    dh = arm.DHTable.from_parameters(params)
+    rng = np.random.default_rng(4)
+    T_vb = np.eye(4)
+    T_vb[:3, :3], T_vb[:3, 3] = _rotation(rng), rng.normal(size=3)
+    T_og = np.eye(4)
+    T_og[:3, :3], T_og[:3, 3] = _rotation(rng), rng.normal(size=3)
+    for _ in range(20):
+        q = rng.uniform(-2, 2, 7)
+        T_be, eta, R_ov, p_ee = kernels.arm_geometry(q, *kernels.dh_arrays(dh), T_vb, T_og)
+        eta_ref, R_ref = est.vehicle_in_object_frame(q, dh, T_vb, T_og)
+        np.testing.assert_allclose(T_be, arm.forward_kinematics(q, dh), rtol=RTOL, atol=1e-14)
+        np.testing.assert_allclose(eta, eta_ref, rtol=RTOL, atol=1e-13, err_msg="eta_obj (eq. 16)")
+        np.testing.assert_allclose(R_ov, R_ref, rtol=RTOL, atol=1e-14, err_msg="R_ov (eq. 16)")
+        np.testing.assert_allclose(p_ee, est.end_effector_in_vehicle_frame(q, dh, T_vb), rtol=RTOL, atol=1e-13,
+                                   err_msg="end-effector in the vehicle frame (eq. 21)")
+        others = rng.normal(size=(3, 3))
+        R_wv = _rotation(rng)
+        np.testing.assert_allclose(kernels.neighbour_vectors(eta, others, R_wv, R_ov),
+                                   est.neighbour_vectors_world(eta, others, R_wv, R_ov), rtol=RTOL, atol=1e-13,
+                                   err_msg="neighbour vectors (eq. 17-18)")
+
+
+def test_sensor_kernels_match_the_array_formulas(params, rng):
+    from study.world import kernels as wk
+    from study.world.sensors import Imu, ScanningSonar
+    s = params.sensors
+    imu = Imu(s, np.random.default_rng(1), 0.1, 9.81)
+    R, a_w, w_b = _rotation(rng), rng.normal(size=3), rng.normal(size=3)
+    noise = rng.standard_normal((3, 3))
+    acc, gyro, mag = wk.imu_sample(R, a_w, w_b, imu.g_E, imu.acc_bias, imu.gyro_bias, imu.sigma_acc,
+                                   imu.sigma_gyro, imu.sigma_mag, imu._H_N, imu._W, imu._H_d, noise)
+    np.testing.assert_allclose(acc, R.T @ (a_w - imu.g_E) + imu.acc_bias + imu.sigma_acc * noise[0], rtol=RTOL)
+    np.testing.assert_allclose(gyro, w_b + imu.gyro_bias + imu.sigma_gyro * noise[1], rtol=RTOL)
+    np.testing.assert_allclose(mag, s.W @ (R.T @ s.H_N) + s.H_d + imu.sigma_mag * noise[2], rtol=RTOL)
+    # the sonar kernel against the Python ping, beam by beam
+    sonar = ScanningSonar(s, np.random.default_rng(2))          # the shipped head scans
+    centres = np.array([[8.0, 1.0, 0.0], [-5.0, 6.0, 1.0], [0.5, 0.2, 0.1]])
+    radii = np.array([2.0, 2.0, 0.1])
+    p = np.zeros(3)
+    R = np.array([[np.cos(0.3), -np.sin(0.3), 0.0], [np.sin(0.3), np.cos(0.3), 0.0], [0.0, 0.0, 1.0]])  # level head
+    half = 0.5 * s.echo_beam_width_rad
+    hits = 0
+    for a in sonar.angles:
+        u = np.array([np.cos(a), np.sin(a), 0.0])
+        got = wk.sonar_ping(p, R, u, centres, radii, half, s.echo_min_range, s.echo_max_range)
+        ref = sonar._ping(p, R, u, centres, radii)
+        hits += np.isfinite(ref)
+        np.testing.assert_allclose(got, ref, rtol=RTOL, equal_nan=True, err_msg=f"sonar range at {a:.2f} rad")
+    assert hits > 0, "some beams should see an obstacle"
+
+
+@pytest.mark.parametrize("scanning", [False, True])
+def test_row_error_kernel_matches_the_array_formulas(rng, scanning):
+    from study.world import kernels as wk
+    positions = rng.normal(scale=5.0, size=(4, 3))
+    centres = np.array([[10.0, 0.0, 0.0], [0.0, 30.0, 0.0]])
+    radii = np.array([2.0, 2.0])
+    max_range = 20.0
+    for i in range(4):
+        nb = np.array([j for j in range(4) if j != i], dtype=np.int64)
+        d_nb = positions[i] - positions[nb] + rng.normal(scale=0.1, size=(3, 3))
+        p_ee = rng.normal(size=3)
+        d_ee = positions[i] - p_ee + rng.normal(scale=0.01, size=3)
+        ideal = wk.obstacle_vectors(positions[i], centres, radii, max_range)
+        d_obs = ideal + rng.normal(scale=0.05, size=ideal.shape)
+        if scanning:
+            d_obs = np.vstack([d_obs[::-1], np.full((1, 3), np.nan)])     # tracks in another order, one free
+        thrust = rng.normal(size=8)
+        dnb_err, dnb_rms, dee_err, dobs, tmax = wk.estimation_errors(
+            positions, i, nb, d_nb, d_ee, p_ee, d_obs, centres, radii, max_range, scanning, thrust)
+        errs = np.linalg.norm(d_nb - (positions[i] - positions[nb]), axis=1)
+        assert dnb_err == pytest.approx(errs.max(), rel=RTOL), "dnb_err"
+        assert dnb_rms == pytest.approx(np.sqrt(np.mean(errs ** 2)), rel=RTOL), "dnb_rms"
+        assert dee_err == pytest.approx(np.linalg.norm(d_ee - (positions[i] - p_ee)), rel=RTOL), "dee_err"
+        if scanning:
+            e = np.sqrt(np.square(d_obs[None, :, :] - ideal[:, None, :]).sum(axis=2))
+            ref = np.where(np.isnan(e), np.inf, e).min(axis=1)
+            ref = np.where(np.isinf(ref), np.nan, ref)
+        else:
+            ref = np.linalg.norm(d_obs - ideal, axis=1)
+        np.testing.assert_allclose(dobs, ref, rtol=RTOL, equal_nan=True, err_msg="obstacle vector errors")
+        assert tmax == np.abs(thrust).max(), "largest thrust"
