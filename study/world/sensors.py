@@ -350,11 +350,13 @@ class Imu:
         R = _rotation(R_wb, "R_wb")
         a_w = _vectors(accel_world, "accel_world")
         w_b = _vectors(omega_body, "omega_body")
-        shape = np.broadcast_shapes(R.shape[:-1], a_w.shape, w_b.shape)
-        n = self.rng.standard_normal((3,) + shape)
-        if shape == (3,) and R.shape == (3, 3):       # one vehicle: the compiled kernel of the same lines
+        if R.shape == (3, 3) and a_w.shape == (3,) and w_b.shape == (3,):
+            # one vehicle: the same draws (3, 3) and the compiled kernel of the lines below
+            n = self.rng.standard_normal((3, 3))
             return kernels.imu_sample(R, a_w, w_b, self.g_E, self.acc_bias, self.gyro_bias, self.sigma_acc,
                                       self.sigma_gyro, self.sigma_mag, self._H_N, self._W, self._H_d, n)
+        shape = np.broadcast_shapes(R.shape[:-1], a_w.shape, w_b.shape)
+        n = self.rng.standard_normal((3,) + shape)
         acc = _transpose_apply(R, a_w - self.g_E) + self.acc_bias + self.sigma_acc * n[0]
         gyro = w_b + self.gyro_bias + self.sigma_gyro * n[1]
         h_b = _transpose_apply(R, np.broadcast_to(self.params.H_N, R.shape[:-1]))
