@@ -474,3 +474,22 @@ def test_log_frame_columns(net_params, rng):
     assert df["dst"].isna().all()
     assert df["receiver"].iloc[1:].tolist() == [1, 2, 3]
     assert (df["delay"].iloc[1:] > 0).all()
+
+
+@pytest.mark.parametrize("n", [4, 6, 8])
+def test_count_due_counts_the_events_of_due_timed(net_params, n):
+    """The agent's count of its own position slots (Schedule.count_due) equals the events of due_timed."""
+    sched = Schedule(net_params, n, 0.1)
+    rng = np.random.default_rng(n)
+    t_prev, total = None, 0
+    for k in range(600):
+        t = round(0.1 * k, 10) if k % 50 else 0.1 * k + rng.uniform(0, 3 * sched.frame)   # periods and jumps
+        events = sched.due_timed(t_prev, t)
+        for i in range(n):
+            want = sum(1 for e in events if e.kind == "position" and e.src == i)
+            assert sched.count_due("position", i, t_prev, t) == want, f"vehicle {i}, window ({t_prev}, {t}]"
+            total += want
+        t_prev = t
+    assert total > n * 10, "the windows should hold position slots"
+    with pytest.raises(ValueError, match="USBL"):
+        sched.count_due("usbl_ping", -1, None, 1.0)

@@ -276,6 +276,22 @@ class Schedule:
                     out.append(Event(te, kind, src, dst))
         return out
 
+    def count_due(self, kind: str, src: int, t_prev: float | None, t: float) -> int:
+        """Number of ``kind`` events sent by ``src`` in ``(t_prev, t]``: those of :meth:`due_timed`,
+        with the same frame window and comparisons, of one slot kind that needs no USBL frame."""
+        starts = self.__dict__.setdefault("_starts", {})
+        key = (kind, src)
+        if key not in starts:
+            if kind in ("usbl_ping", "usbl_reply"):
+                raise ValueError(f"count_due: {kind!r} slots depend on the USBL frames; use due_timed")
+            starts[key] = [sl.start for sl in self.slots if sl.kind == kind and sl.src == src]
+        F = self.frame
+        m_lo = 0 if t_prev is None else max(0, math.floor(t_prev / F + _EVENT_EPS) - 1)
+        m_hi = math.floor(t / F + _EVENT_EPS)
+        hi = t + _EVENT_EPS * max(1.0, abs(t))
+        lo = -math.inf if t_prev is None else t_prev + _EVENT_EPS * max(1.0, abs(t_prev))
+        return sum(1 for m in range(m_lo, m_hi + 1) for start in starts[key] if lo < m * F + start <= hi)
+
     def due(self, t_prev: float | None, t: float) -> list[tuple[str, int]]:
         """``(kind, src)`` of the events in ``(t_prev, t]``, as :meth:`due_timed`."""
         return [(e.kind, e.src) for e in self.due_timed(t_prev, t)]

@@ -222,13 +222,12 @@ class VehicleAgent:
             self._T_des = T_base_ee.copy()
 
         self._read_inbox(t, R_wv, eta_obj, R_ov)
-        for kind, src in self._schedule.due(self._t_prev, t):
-            if kind == "position" and src == k.index:
-                if self._relay is not None:      # the relayed fix rides in the own position message
-                    self._outbox.post("position", np.concatenate([eta_obj, self._relay]))
-                    self._relay = None
-                else:
-                    self._outbox.post("position", eta_obj)
+        for _ in range(self._schedule.count_due("position", k.index, self._t_prev, t)):    # own slots due
+            if self._relay is not None:          # the relayed fix rides in the own position message
+                self._outbox.post("position", np.concatenate([eta_obj, self._relay]))
+                self._relay = None
+            else:
+                self._outbox.post("position", eta_obj)
         self._t_prev = t
 
         # world position: horizontal propagator + depth from pressure (eq. 45)

@@ -365,9 +365,10 @@ def _along(out, row, f, v0, v1, v2, add):
 def vehicle_force_rows(ds, dn, de, do, radii, R, k_s, k_p, d_c, k_c, ws_max, k_ws, ws_min, k_ra, d_o, k_o,
                        d_min):
     """The potential forces of :func:`study.vehicle.potentials.vehicle_forces` (eq. 3, 5, 7, 10, 12, 14)
-    as rows: swarm, polygon, collisions, ws, racoll, then one per obstacle; shape (5 + m, 3)."""
+    as rows: swarm, polygon, collisions, ws, racoll, one per obstacle, then their sum
+    ``((swarm + polygon + collisions) + (ws + racoll)) + sum of the obstacle rows``; shape (6 + m, 3)."""
     m = do.shape[0]
-    out = np.zeros((5 + m, 3))
+    out = np.zeros((6 + m, 3))
     _along(out, 0, _attract(math.sqrt(ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]), R, k_s),
            ds[0], ds[1], ds[2], False)
     bound_p = 2.0 * R
@@ -383,6 +384,11 @@ def vehicle_force_rows(ds, dn, de, do, radii, R, k_s, k_p, d_c, k_c, ws_max, k_w
         v0, v1, v2 = do[j, 0], do[j, 1], do[j, 2]
         dist = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
         _along(out, 5 + j, _repulse(dist - radii[j], d_o, k_o, d_min), v0, v1, v2, False)
+    for c in range(3):
+        obstacles = 0.0
+        for j in range(m):
+            obstacles += out[5 + j, c]
+        out[5 + m, c] = ((out[0, c] + out[1, c]) + out[2, c]) + (out[3, c] + out[4, c]) + obstacles
     return out
 
 

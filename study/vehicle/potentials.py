@@ -769,13 +769,15 @@ class PotentialForces:
 
     @classmethod
     def _from_rows(cls, rows: np.ndarray, object_environment: np.ndarray) -> "PotentialForces":
-        """From the (5 + m, 3) rows of :func:`study.vehicle.kernels.vehicle_force_rows` (already checked
-        shapes): read-only views of one array instead of the field-by-field checks and copies."""
+        """From the (6 + m, 3) rows of :func:`study.vehicle.kernels.vehicle_force_rows` (already checked
+        shapes; the last row is the sum of the others): read-only views of one array instead of the
+        field-by-field checks and copies; ``total`` is that sum plus ``object_environment``."""
         rows = np.array(rows, dtype=float)
         rows.setflags(write=False)
         self = object.__new__(cls)
+        oe = _readonly(object_environment)
         self.__dict__.update(swarm=rows[0], polygon=rows[1], collisions=rows[2], ws=rows[3], racoll=rows[4],
-                             obstacles=rows[5:], object_environment=_readonly(object_environment))
+                             obstacles=rows[5:-1], object_environment=oe, _total=_readonly(rows[-1] + oe))
         return self
 
     @property
