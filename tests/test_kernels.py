@@ -237,3 +237,25 @@ def test_row_error_kernel_matches_the_array_formulas(rng, scanning):
             ref = np.linalg.norm(d_obs - ideal, axis=1)
         np.testing.assert_allclose(dobs, ref, rtol=RTOL, equal_nan=True, err_msg="obstacle vector errors")
         assert tmax == np.abs(thrust).max(), "largest thrust"
+
+
+def test_transport_wrench_kernel_matches_the_pid_and_euler_rate_formula(ctrl):
+    """VehicleController.step ('transport') equals PID._step_python on the roll-pitch-yaw plus
+    [R^T F; W(rpy)^-T (P + I) + D] written with numpy (Fig. 13)."""
+    from mbs_models.rotations import rotation_to_rpy
+    from study.vehicle.controllers import VehicleController, euler_rate_matrix
+    rng = np.random.default_rng(9)
+    vc = VehicleController(ctrl)
+    pid = copy.deepcopy(vc.attitude_pid)
+    for k in range(100):
+        R, omega, f = _rotation(rng), rng.normal(scale=0.1, size=3), rng.normal(scale=50, size=3)
+        sp = rng.normal(scale=0.3, size=3)
+        integrate = k % 6 != 0
+        got = vc.step("transport", R, omega, rpy_setpoint=sp, force_world=f, integrate=integrate)
+        rpy = rotation_to_rpy(R)
+        pid._step_python(sp, rpy, rate=omega, integrate=integrate)
+        moment = np.linalg.solve(euler_rate_matrix(rpy).T, pid.p_term + pid.i_term) + pid.d_term
+        ref = np.concatenate([R.T @ f, moment])
+        np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10, err_msg=f"body wrench, step {k}")
+        np.testing.assert_allclose(vc.attitude_pid.integral, pid.integral, rtol=RTOL, atol=1e-14,
+                                   err_msg=f"attitude integral, step {k}")

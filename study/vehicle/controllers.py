@@ -406,7 +406,6 @@ class VehicleController:
         if R.shape != (3, 3):
             raise ValueError(f"VehicleController.step: R_est must be (3, 3), got {R.shape}")
         omega = np.asarray(omega_body_meas, dtype=float).reshape(3)
-        rpy = kernels.rotation_to_rpy(R)
 
         if mode == "transport":
             if force_world is None:
@@ -422,9 +421,17 @@ class VehicleController:
                                              setpoint_rate=velocity_setpoint, integrate=integrate)
         self.mode = mode
 
-        self.attitude_pid.step(rpy_setpoint, rpy, rate=omega, integrate=integrate)
+        # roll-pitch-yaw of R, the attitude PID on the gyro rates (PID.step) and [R^T F; W^-T (P + I) + D],
+        # in one compiled call; the PID keeps its state as if its step had run
         pid = self.attitude_pid
-        wrench = kernels.transport_wrench(R, f_world, rpy, pid.p_term + pid.i_term, pid.d_term)   # [R^T F; W^-T (P + I) + D]
+        has_r_lp, has_prev = pid._r_lp is not None, pid._prev is not None
+        wrench, rpy, pid.p_term, pid.i_term, pid.d_term, pid.integral, r_lp = kernels.attitude_wrench(
+            R, f_world, omega, _axes(rpy_setpoint, 3), bool(integrate), pid.kp, pid.ki, pid.kd, pid._lp_weight,
+            pid._lp_gain, pid._zmax, pid.dt, pid.wrap, pid._prefilter, pid.integral,
+            pid._r_lp if has_r_lp else omega, has_r_lp, pid._prev if has_prev else omega, has_prev)
+        if pid._prefilter:
+            pid._r_lp = r_lp
+        pid._prev = rpy
         if wrench_ff is not None:
             wrench = wrench + np.asarray(wrench_ff, dtype=float).reshape(6)
         return wrench

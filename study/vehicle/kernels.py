@@ -160,6 +160,41 @@ def kernel_projection(J, x):
 
 
 @njit(cache=True)
+def _spd_solve(A, B):
+    """``(A^-1 B, det A)`` for a symmetric positive definite ``A`` by Cholesky; ``det = 0`` (and the
+    solve left undone, zeros) when a pivot is not positive (``A`` singular or indefinite)."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    det = 1.0
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return np.zeros_like(B), 0.0
+        L[j, j] = math.sqrt(s)
+        det *= s
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    X = B.copy()
+    for c in range(B.shape[1]):
+        for i in range(n):                    # L y = b
+            s = X[i, c]
+            for k in range(i):
+                s -= L[i, k] * X[k, c]
+            X[i, c] = s / L[i, i]
+        for i in range(n - 1, -1, -1):        # L^T x = y
+            s = X[i, c]
+            for k in range(i + 1, n):
+                s -= L[k, i] * X[k, c]
+            X[i, c] = s / L[i, i]
+    return X, det
+
+
+@njit(cache=True)
 def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, exact_nullspace):
     """CLIK joint rates of eq. 34-37 at ``q``: returns ``(qdot, pose error, manipulability w)``.
 
@@ -181,18 +216,24 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
     v = gain * err
     A0 = J @ J.T
     A = A0 + (damping * damping) * np.eye(6)
-    J_star = np.linalg.solve(A, J).T
+    J_star = _spd_solve(A, J)[0].T
     qdot = J_star @ v
-    det = np.linalg.det(A0)
+    B, det = _spd_solve(A0, J)                 # (J J^T)^-1 J and det(J J^T) (0: rank deficient)
     w = 0.0
     grad = np.zeros(_NJ)
     if det > 0.0:
         w = math.sqrt(det)
-        grad = _manipulability_gradient(T, np.linalg.solve(A0, J), w)
+        grad = _manipulability_gradient(T, B, w)
     if k0 > 0:
         qdot0 = k0 * grad
         if exact_nullspace:
-            qdot = qdot + kernel_projection(J, qdot0)
+            # (I - J^+ J) qdot0 with J^+ = J^T (J J^T)^-1 (eq. 33): qdot0 - B^T (J qdot0). det(J J^T) is the
+            # squared length of the minors' vector (Cauchy-Binet), so the rank test is kernel_projection's
+            big = max(1.0, np.abs(J).max())
+            if det > 1e-20 * big ** 12:
+                qdot = qdot + (qdot0 - B.T @ (J @ qdot0))
+            else:
+                qdot = qdot + kernel_projection(J, qdot0)
         else:
             qdot = qdot + qdot0 - J_star @ (J @ qdot0)
     peak = np.abs(qdot).max()
@@ -552,3 +593,16 @@ def allocate_direct(H_pinv, H, tau, max_thrust, tol):
         if not abs(S[k]) <= max_thrust[k] * (1.0 + tol):
             ok = False
     return S, H @ S, ok, finite
+
+
+@njit(cache=True)
+def attitude_wrench(R, force_world, omega, rpy_setpoint, integrate, kp, ki, kd, lp_weight, lp_gain, zmax, dt,
+                    wrap, prefilter, integral, r_lp, has_r_lp, prev, has_prev):
+    """Rotation to roll-pitch-yaw, one attitude PID period on the gyro rates and the body wrench
+    (:meth:`study.vehicle.controllers.VehicleController.step` after the mode's world force):
+    returns ``(wrench, rpy, p_term, i_term, d_term, integral, r_lp)``."""
+    rpy = rotation_to_rpy(R)
+    p, i, d, integral, r_lp = pid_step(kp, ki, kd, lp_weight, lp_gain, zmax, dt, wrap, prefilter, integral, r_lp,
+                                       has_r_lp, prev, has_prev, rpy_setpoint, rpy, omega, True,
+                                       np.zeros(3), integrate)
+    return transport_wrench(R, force_world, rpy, p + i, d), rpy, p, i, d, integral, r_lp
