@@ -259,3 +259,27 @@ def test_transport_wrench_kernel_matches_the_pid_and_euler_rate_formula(ctrl):
         np.testing.assert_allclose(got, ref, rtol=1e-10, atol=1e-10, err_msg=f"body wrench, step {k}")
         np.testing.assert_allclose(vc.attitude_pid.integral, pid.integral, rtol=RTOL, atol=1e-14,
                                    err_msg=f"attitude integral, step {k}")
+
+
+def test_kalman_fix_kernel_matches_the_numpy_correction(rng):
+    a = est.PositionPropagator(fix_sigma=0.7, accel_sigma=0.05)
+    a.fix(0.0, [1.0, 2.0])
+    b = copy.deepcopy(a)
+    t = 0.0
+    for k in range(40):
+        t += rng.uniform(0.1, 2.0)
+        xy = rng.normal(scale=3.0, size=2)
+        t_meas = None if k % 3 == 0 else t - rng.uniform(0.0, 1.0)
+        a.fix(t, xy, t_meas=t_meas)
+        b._fix_python(t, xy, t_meas=t_meas)
+        np.testing.assert_allclose(a.x, b.x, rtol=RTOL, atol=1e-13, err_msg=f"state after fix {k}")
+        np.testing.assert_allclose(a.P, b.P, rtol=RTOL, atol=1e-15, err_msg=f"covariance after fix {k}")
+
+
+def test_swept_sectors_kernel_matches_the_array_rule():
+    from study.world import kernels as wk
+    n = 36
+    assert list(wk.swept_sectors(True, 0, 0, n)) == [0], "the head starts at sector 0"
+    for k0, k1 in [(0, 0), (3, 5), (34, 38), (0, 36), (2, 40), (10, 9)]:
+        ref = np.unique(np.arange(k0 + 1, k1 + 1) % n) if k1 - k0 <= n else np.arange(n)
+        np.testing.assert_array_equal(wk.swept_sectors(False, k0, k1, n), ref, err_msg=f"sectors ({k0}, {k1}]")

@@ -177,6 +177,18 @@ class PositionPropagator:
             self.t = t
             return
         self.predict(t)
+        self.x, self.P = kernels.kf_fix(self.x, self.P, xy, lag, float(self.fix_sigma))
+
+    def _fix_python(self, t: float, xy, t_meas: float | None = None) -> None:
+        """:meth:`fix` in numpy: the reference of its compiled kernel (tests/test_kernels.py)."""
+        xy = np.asarray(xy, float)
+        lag = 0.0 if t_meas is None else max(float(t - t_meas), 0.0)
+        if self.x is None:
+            self.x = np.column_stack([xy, np.zeros(2)])
+            self.P = np.array([np.diag([self.fix_sigma ** 2, 1.0])] * 2)
+            self.t = t
+            return
+        self._predict_python(t)
         Hm = np.array([1.0, -lag])
         for k in range(2):
             S = Hm @ self.P[k] @ Hm + self.fix_sigma ** 2

@@ -409,6 +409,9 @@ def vehicle_force_rows(ds, dn, de, do, radii, R, k_s, k_p, d_c, k_c, ws_max, k_w
     as rows: swarm, polygon, collisions, ws, racoll, one per obstacle, then their sum
     ``((swarm + polygon + collisions) + (ws + racoll)) + sum of the obstacle rows``; shape (6 + m, 3)."""
     m = do.shape[0]
+    for j in range(m):
+        if radii[j] < 0.0:
+            raise ValueError("obstacle_radii must be non-negative")
     out = np.zeros((6 + m, 3))
     _along(out, 0, _attract(math.sqrt(ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2]), R, k_s),
            ds[0], ds[1], ds[2], False)
@@ -606,3 +609,28 @@ def attitude_wrench(R, force_world, omega, rpy_setpoint, integrate, kp, ki, kd, 
                                        has_r_lp, prev, has_prev, rpy_setpoint, rpy, omega, True,
                                        np.zeros(3), integrate)
     return transport_wrench(R, force_world, rpy, p + i, d), rpy, p, i, d, integral, r_lp
+
+
+@njit(cache=True)
+def kf_fix(x, P, xy, lag, fix_sigma):
+    """Correction of :meth:`study.vehicle.estimation.PositionPropagator.fix` with a fix ``lag`` old
+    (measurement model ``[1, -lag]`` per axis); returns the new ``(x, P)``."""
+    x = x.copy()
+    P = P.copy()
+    H0, H1 = 1.0, -lag
+    for k in range(2):
+        Pk = P[k]
+        HP0 = H0 * Pk[0, 0] + H1 * Pk[1, 0]          # H^T P (row)
+        HP1 = H0 * Pk[0, 1] + H1 * Pk[1, 1]
+        PH0 = Pk[0, 0] * H0 + Pk[0, 1] * H1          # P H (column)
+        PH1 = Pk[1, 0] * H0 + Pk[1, 1] * H1
+        S = (HP0 * H0 + HP1 * H1) + fix_sigma ** 2
+        K0, K1 = PH0 / S, PH1 / S
+        innov = xy[k] - (H0 * x[k, 0] + H1 * x[k, 1])
+        x[k, 0] += K0 * innov
+        x[k, 1] += K1 * innov
+        P[k, 0, 0] = Pk[0, 0] - K0 * HP0
+        P[k, 0, 1] = Pk[0, 1] - K0 * HP1
+        P[k, 1, 0] = Pk[1, 0] - K1 * HP0
+        P[k, 1, 1] = Pk[1, 1] - K1 * HP1
+    return x, P

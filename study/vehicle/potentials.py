@@ -727,6 +727,11 @@ class PotentialGains:
         )
 
 
+#: The read-only zero force of a layer that is off.
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 @dataclass(frozen=True, eq=False)
 class PotentialForces:
     """Force contributions of every potential on one vehicle (world frame, N).
@@ -772,12 +777,13 @@ class PotentialForces:
         """From the (6 + m, 3) rows of :func:`study.vehicle.kernels.vehicle_force_rows` (already checked
         shapes; the last row is the sum of the others): read-only views of one array instead of the
         field-by-field checks and copies; ``total`` is that sum plus ``object_environment``."""
-        rows = np.array(rows, dtype=float)
-        rows.setflags(write=False)
+        rows = np.asarray(rows, dtype=float)
+        rows.setflags(write=False)        # the caller's fresh array becomes the read-only store of the fields
         self = object.__new__(cls)
-        oe = _readonly(object_environment)
+        oe = object_environment if object_environment is _ZERO3 else _readonly(object_environment)
+        total = rows[-1] if oe is _ZERO3 else _readonly(rows[-1] + oe)     # + 0 changes no sum
         self.__dict__.update(swarm=rows[0], polygon=rows[1], collisions=rows[2], ws=rows[3], racoll=rows[4],
-                             obstacles=rows[5:-1], object_environment=oe, _total=_readonly(rows[-1] + oe))
+                             obstacles=rows[5:-1], object_environment=oe, _total=total)
         return self
 
     @property
@@ -868,14 +874,13 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     radii = np.asarray(obstacle_radii, dtype=float)
     if radii.shape != (do.shape[0],):
         radii = np.ascontiguousarray(np.broadcast_to(radii, (do.shape[0],)))
-    if do.shape[0] and radii.min() < 0.0:
-        raise ValueError("obstacle_radii must be non-negative")
+    # (negative radii are rejected by the kernel, ValueError "obstacle_radii must be non-negative")
     # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, compiled
     # (study.vehicle.kernels): the same numbers as the array functions (tests/test_fast_paths.py).
     rows = kernels.vehicle_force_rows(ds, dn, de, do, radii, g.R, g.k_s, g.k_p, g.d_c,
                                       g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o, d_min)
     if object_environment is None:
-        obj_env = np.zeros(3)
+        obj_env = _ZERO3
     else:
         obj_env = object_environment_force(object_environment, g.d_oe, g.k_oe,
                                            d_min=d_min).sum(axis=0)

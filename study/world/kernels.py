@@ -60,6 +60,17 @@ def sonar_ping(p, R, u_body, centres, radii, half, min_range, max_range):
 
 
 @njit(cache=True)
+def swept_sectors(first, k0, k1, n):
+    """Sectors the head passed: sector 0 at the start, else ``k0+1 .. k1`` modulo ``n`` (every sector
+    once after a full turn), as unique indices (``ScanningSonar.measure``)."""
+    if first:
+        return np.zeros(1, dtype=np.int64)
+    if k1 - k0 > n:
+        return np.arange(n)
+    return np.unique(np.arange(k0 + 1, k1 + 1) % n)
+
+
+@njit(cache=True)
 def sonar_sweep(sectors, angles, p, R, centres, radii, half, min_range, max_range, sigma, noise, t,
                 returns, stamps):
     """Ping ``sectors`` (unique indices) and update the held ``returns`` and ``stamps`` in place."""

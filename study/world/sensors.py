@@ -713,19 +713,14 @@ class ScanningSonar:
         T = self.params.echo_scan_period
         n = self.n_sectors
         t = float(t)
-        if self._t_prev is None:
-            swept = np.array([0])                    # the head starts at sector 0
-        else:
-            k0 = math.floor(self._t_prev / T * n + 1e-9)
-            k1 = math.floor(t / T * n + 1e-9)
-            swept = np.arange(k0 + 1, k1 + 1) % n
-            if len(swept) > n:
-                swept = np.arange(n)
+        first = self._t_prev is None                 # the head starts at sector 0
+        k0 = 0 if first else math.floor(self._t_prev / T * n + 1e-9)
+        k1 = 0 if first else math.floor(t / T * n + 1e-9)
         self._t_prev = t
         noise = self.rng.standard_normal(n)
         par = self.params
         # every swept sector pinged (``_ping``) and its held return updated, in the compiled kernel
-        kernels.sonar_sweep(np.unique(swept), self.angles, p, np.ascontiguousarray(R), c, r,
+        kernels.sonar_sweep(kernels.swept_sectors(first, k0, k1, n), self.angles, p, np.ascontiguousarray(R), c, r,
                             0.5 * par.echo_beam_width_rad, par.echo_min_range, par.echo_max_range,
                             par.echo_sigma, noise, t, self.returns, self.stamps)
         return self.returns.copy(), t - self.stamps
