@@ -334,10 +334,12 @@ class Model:
     def set_joint_references(self, i: int, q_ref, torque=None) -> None:
         """Set arm i's servo references (joint vector q, rad) and optional feed-forward torques [N m]."""
         a = self.arms[i]
-        for k in range(7):
-            self.mbs.SetObjectParameter(a.servos[k], "offset", float(q_ref[k] + self.dh.theta_offset[k]))
+        set_param = self.mbs.SetObjectParameter
+        offsets = (np.asarray(q_ref, dtype=float) + self.dh.theta_offset).tolist()
+        for k, servo in enumerate(a.servos):
+            set_param(servo, "offset", offsets[k])
             if torque is not None:
-                self.mbs.SetObjectParameter(a.servos[k], "torque", float(torque[k]))
+                set_param(servo, "torque", float(torque[k]))
 
     def set_thrust(self, i: int, force_body, torque_body) -> None:
         """Apply the thrusters' resultant on vehicle i (vehicle frame, about its origin)."""

@@ -290,7 +290,12 @@ class Schedule:
         m_hi = math.floor(t / F + _EVENT_EPS)
         hi = t + _EVENT_EPS * max(1.0, abs(t))
         lo = -math.inf if t_prev is None else t_prev + _EVENT_EPS * max(1.0, abs(t_prev))
-        return sum(1 for m in range(m_lo, m_hi + 1) for start in starts[key] if lo < m * F + start <= hi)
+        count = 0
+        for start in starts[key]:
+            for m in range(m_lo, m_hi + 1):
+                if lo < m * F + start <= hi:
+                    count += 1
+        return count
 
     def due(self, t_prev: float | None, t: float) -> list[tuple[str, int]]:
         """``(kind, src)`` of the events in ``(t_prev, t]``, as :meth:`due_timed`."""

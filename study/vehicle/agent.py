@@ -142,8 +142,8 @@ class VehicleAgent:
         self._schedule = Schedule(k.network, k.n_vehicles, k.control.dt)
         self._relay = None                 # a USBL fix waiting to ride in the next own position message
         self._tracker = est.ObstacleTracker(k.n_obstacles, k.sensors.echo_gate)
-        self._mag_W = k.sensors.W if k.mag_W is None else k.mag_W
-        self._mag_H_d = k.sensors.H_d if k.mag_H_d is None else k.mag_H_d
+        self._mag_W = np.array(k.sensors.W if k.mag_W is None else k.mag_W, dtype=float)
+        self._mag_H_d = np.array(k.sensors.H_d if k.mag_H_d is None else k.mag_H_d, dtype=float)
         self._t_prev = None
         self._mahony = None
         self._p_atm = None
@@ -204,20 +204,22 @@ class VehicleAgent:
         k = self.k
         dt = k.control.dt
         t = r.t
-        mag = compensate_magnetometer(r.mag, self._mag_W, self._mag_H_d)   # calibration estimate (eq. 41)
         if r.pressure_startup is not None:
             self._p_atm = float(r.pressure_startup)
         if self._p_atm is None:
             raise RuntimeError(f"vehicle {k.index + 1}: no start-up pressure reading (eq. 44) before the first period")
-        if self._mahony is None:            # start-up: two-vector attitude
+        f = self._mahony
+        if f is None:                       # start-up: two-vector attitude
+            mag = compensate_magnetometer(r.mag, self._mag_W, self._mag_H_d)   # calibration estimate (eq. 41)
             R0 = MahonyFilter.attitude_from_vectors(r.acc, mag, k.sensors.H_N)
-            self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
-        att = self._mahony.update(r.gyro, r.acc, mag, dt)
-        R_wv = att.R
-        # eq. 16 and 21 from one forward kinematics (compiled: estimation.vehicle_in_object_frame and
-        # end_effector_in_vehicle_frame in one kernel)
-        T_base_ee, eta_obj, R_ov, p_ee_v = kernels.arm_geometry(np.asarray(r.q, float), *self._dh, self._T_vb,
-                                                                self._T_og)
+            f = self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
+        # in one compiled call: compensate_magnetometer (eq. 41), MahonyFilter.update, eq. 16 and 21
+        # (vehicle_in_object_frame, end_effector_in_vehicle_frame) and eq. 39 inverted
+        acc = np.asarray(r.acc, float)
+        _, f.q, f.bias, R_wv, _, T_base_ee, eta_obj, R_ov, p_ee_v, accel_world = kernels.attitude_and_geometry(
+            np.asarray(r.mag, float), self._mag_W, self._mag_H_d, np.asarray(r.gyro, float), acc, f.q, f.bias,
+            f.kp, f.ki, f.w_acc, f.w_mag, f.mag_direction, f.reference_code, dt, np.asarray(r.q, float), *self._dh,
+            self._T_vb, self._T_og, self._gravity)
         if self._T_des is None:             # the predefined end-effector pose: the grasp seen at t = 0
             self._T_des = T_base_ee.copy()
 
@@ -231,7 +233,6 @@ class VehicleAgent:
         self._t_prev = t
 
         # world position: horizontal propagator + depth from pressure (eq. 45)
-        accel_world = R_wv @ np.asarray(r.acc, float) + self._gravity   # eq. 39 inverted
         self._prop.predict(t, accel_world[:2])
         self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
         position = self._prop.position()

@@ -229,6 +229,7 @@ class MahonyFilter:
         if mag_reference not in ("known", "horizontal", "heading"):
             raise ValueError(f"mag_reference must be 'known', 'horizontal' or 'heading', got {mag_reference!r}")
         self.mag_reference = mag_reference
+        self.reference_code = _MAG_CODES[mag_reference]     #: mag_reference as the kernels' code
         self.q = np.array([1.0, 0.0, 0.0, 0.0]) if R0 is None else matrix_to_quat(_rotation(R0, "R0"))
         self.bias = np.zeros(3) if bias0 is None else np.asarray(bias0, dtype=float).reshape(3).copy()
         self._no_mag = np.zeros(3)
@@ -362,7 +363,7 @@ class MahonyFilter:
         self.q, self.bias, R, rpy = kernels.mahony_step(
             self.q, self.bias, np.asarray(gyro, dtype=float).reshape(3), np.asarray(acc, dtype=float).reshape(3),
             np.asarray(mag, dtype=float).reshape(3) if use_mag else self._no_mag, use_mag, self.kp, self.ki,
-            self.w_acc, self.w_mag, self.mag_direction, _MAG_CODES[self.mag_reference], dt)
+            self.w_acc, self.w_mag, self.mag_direction, self.reference_code, dt)
         return Attitude(R, rpy)
 
     def _update_python(self, gyro, acc, mag, dt: float) -> Attitude:
