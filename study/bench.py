@@ -12,7 +12,10 @@ same step over the same simulated time. The wall time of the full run is split i
 * ``solver``: inside ``exudyn.SolveDynamic`` but outside the Python pre-step function;
 * ``fluid``: the fluid-load update (:meth:`mbs_models.hydrodynamics.HydroLoads.update`);
 * ``agents``: reading the true state and the control step (sensors, estimation, potentials,
-  controllers, network: :meth:`study.world.world.World.read_truth` and ``control_step``);
+  controllers, network: :meth:`study.world.world.World.read_truth` and ``control_step``); the detail
+  splits the control step into the vehicles' own software (``VehicleAgent.step``,
+  ``vehicle_software``) and the simulated world around it (sensors, network, servo set-points,
+  ``world_in_control_step``);
 * ``recording``: building and storing one time-series row (``study.world.runner._row``, ``Recorder.append``);
 * ``other``: the rest (thruster lag ``World.advance_thrusters``, listed apart in ``detail``, the
   runner's hook, health checks, the final data frame).
@@ -77,7 +80,7 @@ class SplitTimer:
     The wrappers are removed on exit.
     """
 
-    PARTS = ("solve", "prestep", "fluid", "truth", "agents", "row", "store", "thrusters")
+    PARTS = ("solve", "prestep", "fluid", "truth", "agents", "vehicles", "row", "store", "thrusters")
 
     def __init__(self):
         self.acc = dict.fromkeys(self.PARTS, 0.0)
@@ -104,7 +107,9 @@ class SplitTimer:
         from study.world import recorder
         from study.world import runner
         from study.world import world
+        from study.vehicle.agent import VehicleAgent
         self._wrap(exu, "SolveDynamic", "solve")
+        self._wrap(VehicleAgent, "step", "vehicles")
         self._wrap(system.Model, "_prestep", "prestep")
         self._wrap(HydroLoads, "update", "fluid")
         self._wrap(world.World, "read_truth", "truth")
@@ -131,6 +136,7 @@ class SplitTimer:
         seconds = {"solver": solver, "fluid": a["fluid"], "agents": agents, "recording": recording}
         seconds["other"] = wall - sum(seconds.values())
         detail = {"thrusters": a["thrusters"], "read_truth": a["truth"], "control_step": a["agents"],
+                  "vehicle_software": a["vehicles"], "world_in_control_step": a["agents"] - a["vehicles"],
                   "row": a["row"], "store": a["store"]}
         return {"fractions": {k: v / wall for k, v in seconds.items()}, "seconds": seconds,
                 "detail_seconds": detail}
@@ -212,6 +218,9 @@ def run_scenario_bench(duration: float, p, scaling_duration: float, scenario=Non
     print("  split of the full run's wall time: "
           + ", ".join(f"{k} {100 * v:.0f} %" for k, v in fr.items())
           + f"  (thruster lag {100 * full['split']['detail_seconds']['thrusters'] / full['wall']:.0f} % of it in other)")
+    det = full["split"]["detail_seconds"]
+    print(f"  agents = vehicles' own software {100 * det['vehicle_software'] / full['wall']:.0f} % + the world's sensors, "
+          f"network and set-points {100 * (det['world_in_control_step'] + det['read_truth']) / full['wall']:.0f} %")
     biggest = max(fr, key=fr.get)
     print(f"  largest part: {biggest}" + ("" if biggest == "solver" else "  (target: none above the solver's share)"))
     print(f"  n_scaling ({scaling_duration:.0f} s simulated each), wall s per simulated s: "
