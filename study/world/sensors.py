@@ -433,8 +433,11 @@ class PressureSensor:
         float or numpy.ndarray
             Pressure, Pa.
         """
-        z = np.asarray(z, dtype=float)
         rg = _positive(rho, "rho") * _positive(g, "g")
+        if isinstance(z, float):          # one reading: the same draw and sum on a float
+            return float(self.params.p_atm + rg * max(z, 0.0) + self.bias
+                         + self.params.pressure_noise_sigma * self.rng.standard_normal())
+        z = np.asarray(z, dtype=float)
         p = (self.params.p_atm + rg * np.maximum(z, 0.0) + self.bias
              + self.params.pressure_noise_sigma * self.rng.standard_normal(z.shape))
         return float(p) if p.ndim == 0 else p
@@ -769,4 +772,4 @@ class JointEncoders:
         res = self.params.encoder_resolution
         if res == 0:
             return q.copy()
-        return res * np.round(q / res)
+        return res * np.rint(q / res)          # np.round's half-to-even rounding, without its wrapper

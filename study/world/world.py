@@ -89,6 +89,8 @@ class World:
         self.clocks[SURFACE] = Clock(sp, extra[n_vehicles])
         calibrations = [calibration_estimate(sp, extra[n_vehicles + 1 + i]) for i in range(n_vehicles)]
         self.scanning = sp.echo_scan_period > 0
+        self._no_echo = np.full((len(scenario.obstacles), 3), np.nan)
+        self._no_echo.setflags(write=False)
         if self.scanning:
             self.echo = [ScanningSonar(sp, extra[2 * n_vehicles + 1 + i]) for i in range(n_vehicles)]
         self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2],
@@ -140,7 +142,8 @@ class World:
         m = self.model
         s = m.kinematic_state()          # one read of the coordinates (Model.kinematic_state)
         q = s["theta"] - m.dh.theta_offset
-        return {"poses": list(s["vehicle_T"]), "acc": list(s["vehicle_acc"]), "vel": list(s["vehicle_vel"]),
+        return {"poses": list(s["vehicle_T"]), "positions": s["vehicle_T"][:, :3, 3],
+                "acc": list(s["vehicle_acc"]), "vel": list(s["vehicle_vel"]),
                 "omega": list(s["vehicle_omega"]), "q": list(q), "ee": list(s["ee_T"]), "object": s["object_T"]}
 
     def ideal_distances(self, truth, i, t) -> IdealDistances:
@@ -171,7 +174,7 @@ class World:
             acc, gyro, mag = self.imu[i].measure(R, truth["acc"][i], truth["omega"][i])
             returns = ages = None
             if self.scanning:
-                echo = np.full((len(self.obstacle_radii), 3), np.nan)
+                echo = self._no_echo              # the beam vectors of the plain echosounder: none
                 returns, ages = self.echo[i].measure(t, pos, R, self.obstacle_centres, self.obstacle_radii)
             else:
                 echo = (self.echo[i].measure(pos, R, self.obstacle_centres, self.obstacle_radii)
@@ -186,7 +189,7 @@ class World:
             self.commands[i] = out.thrust
             self.model.set_joint_references(i, out.q_ref)
 
-        positions = np.vstack([truth["poses"][i][:3, 3] for i in range(self.n)] + [self.surface_vehicle_position(t)])
+        positions = np.vstack([truth["positions"], self.surface_vehicle_position(t)])
         self.surface_step(t, positions)
         self.network.flush(t, positions)
         self.t_prev = t
