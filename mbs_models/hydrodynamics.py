@@ -64,6 +64,7 @@ import numpy as np
 import exudyn as exu
 from exudyn.itemInterface import ObjectGenericODE2, VObjectGenericODE2
 
+from mbs_models import kernels
 from mbs_models.hydro_coefficients import coriolis_added_mass
 
 
@@ -236,7 +237,14 @@ class HydroLoads:
         return HydroState(A=A, L=L, nu=nu, nu_r=nu_r)
 
     def generalized_terms(self, q: np.ndarray, q_t: np.ndarray):
-        """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks at this state."""
+        """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks at this state (compiled:
+        :func:`mbs_models.kernels.hydro_terms`, the same terms as :meth:`_generalized_terms_arrays`)."""
+        return kernels.hydro_terms(q[self._ltg], q_t[self._ltg], _EP_TO_A, _EP_TO_G, self._minus_skew_r,
+                                   self.current, self.added_mass, self.linear_damping, self.quadratic_damping,
+                                   self.centre_offsets)
+
+    def _generalized_terms_arrays(self, q: np.ndarray, q_t: np.ndarray):
+        """:meth:`generalized_terms` in batched numpy operations (the reference of its kernel)."""
         s = self.state(q, q_t)
         nu_r = s.nu_r
         n = nu_r.shape[0]

@@ -97,3 +97,93 @@ def kinematic_state(q, q_t, q_tt, n, cog, ee_local):
         acc[i] = q_tt[1 + i, :3]
         ee[i] = T[1 + n + i] @ ee_local[i]
     return veh, vel, acc, omega, ee, T[0].copy()
+
+
+@njit(cache=True)
+def _cross3(u, w):
+    out = np.empty(3)
+    out[0] = u[1] * w[2] - u[2] * w[1]
+    out[1] = u[2] * w[0] - u[0] * w[2]
+    out[2] = u[0] * w[1] - u[1] * w[0]
+    return out
+
+
+@njit(cache=True)
+def hydro_terms(qn, vn, ep_to_a, ep_to_g, minus_skew_r, current, added_mass, linear_damping, quadratic_damping,
+                centre_offsets):
+    """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks of the fluid loads (as
+    :meth:`mbs_models.hydrodynamics.HydroLoads.generalized_terms`, body by body).
+
+    ``qn``, ``vn`` (N,7): node coordinates and velocities; ``ep_to_a`` (16,9) and ``ep_to_g`` (4,12)
+    the maps of the rotation's homogeneous quadratic form and of G (``hydrodynamics._quadratic_maps``).
+    """
+    n = qn.shape[0]
+    M = np.zeros((n, 7, 7))
+    D = np.zeros((n, 7, 7))
+    Q = np.zeros((n, 7))
+    A = np.empty((3, 3))
+    G = np.empty((3, 4))
+    L = np.zeros((6, 7))
+    nu = np.empty(6)
+    nu_r = np.empty(6)
+    d = np.empty(6)
+    f = np.empty(6)
+    for b in range(n):
+        for r in range(3):                    # A and G from the quadratic and linear maps of ep
+            for c in range(3):
+                acc = 0.0
+                for k in range(4):
+                    for m in range(4):
+                        acc += (qn[b, 3 + k] * qn[b, 3 + m]) * ep_to_a[4 * k + m, 3 * r + c]
+                A[r, c] = acc
+            for c in range(4):
+                acc = 0.0
+                for k in range(4):
+                    acc += qn[b, 3 + k] * ep_to_g[k, 4 * r + c]
+                G[r, c] = acc
+        S = minus_skew_r[b]
+        for r in range(3):
+            for c in range(3):
+                L[r, c] = A[c, r]
+            for c in range(4):
+                L[r, 3 + c] = S[r, 0] * G[0, c] + S[r, 1] * G[1, c] + S[r, 2] * G[2, c]
+                L[3 + r, 3 + c] = G[r, c]
+        for r in range(6):
+            acc = 0.0
+            for c in range(7):
+                acc += L[r, c] * vn[b, c]
+            nu[r] = acc
+            nu_r[r] = acc
+        for c in range(3):
+            nu_r[c] -= current[0] * A[0, c] + current[1] * A[1, c] + current[2] * A[2, c]     # A^T v_c
+        ma = added_mass[b]
+        v0, v1, v2, w0, w1, w2 = nu_r[0], nu_r[1], nu_r[2], nu_r[3], nu_r[4], nu_r[5]
+        o0, o1, o2 = centre_offsets[b, 0], centre_offsets[b, 1], centre_offsets[b, 2]
+        r0 = v0 - (w1 * o2 - w2 * o1)                          # v_r - omega x offset
+        r1 = v1 - (w2 * o0 - w0 * o2)
+        r2 = v2 - (w0 * o1 - w1 * o0)
+        a0, a1, a2 = ma[0] * v0, ma[1] * v1, ma[2] * v2
+        b0, b1, b2 = ma[3] * w0, ma[4] * w1, ma[5] * w2
+        for k in range(6):
+            d[k] = linear_damping[b, k] + quadratic_damping[b, k] * abs(nu_r[k])
+            f[k] = d[k] * (nu[k] - nu_r[k])
+        f[0] += ma[0] * (w1 * r2 - w2 * r1) - (w1 * a2 - w2 * a1)
+        f[1] += ma[1] * (w2 * r0 - w0 * r2) - (w2 * a0 - w0 * a2)
+        f[2] += ma[2] * (w0 * r1 - w1 * r0) - (w0 * a1 - w1 * a0)
+        f[3] -= (v1 * a2 - v2 * a1) + (w1 * b2 - w2 * b1)
+        f[4] -= (v2 * a0 - v0 * a2) + (w2 * b0 - w0 * b2)
+        f[5] -= (v0 * a1 - v1 * a0) + (w0 * b1 - w1 * b0)
+        for r in range(7):                    # L^T diag(ma) L, L^T diag(d) L, L^T f
+            for c in range(7):
+                sm = sd = 0.0
+                for k in range(6):
+                    lk = L[k, r] * L[k, c]
+                    sm += ma[k] * lk
+                    sd += d[k] * lk
+                M[b, r, c] = sm
+                D[b, r, c] = sd
+            sq = 0.0
+            for k in range(6):
+                sq += L[k, r] * f[k]
+            Q[b, r] = sq
+    return M, D, Q

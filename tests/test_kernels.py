@@ -283,3 +283,23 @@ def test_swept_sectors_kernel_matches_the_array_rule():
     for k0, k1 in [(0, 0), (3, 5), (34, 38), (0, 36), (2, 40), (10, 9)]:
         ref = np.unique(np.arange(k0 + 1, k1 + 1) % n) if k1 - k0 <= n else np.arange(n)
         np.testing.assert_array_equal(wk.swept_sectors(False, k0, k1, n), ref, err_msg=f"sectors ({k0}, {k1}]")
+
+
+def test_fluid_kernel_matches_the_batched_array_terms(params):
+    """HydroLoads.generalized_terms (compiled, body by body) equals the batched numpy terms, with a current."""
+    from mbs_models import build_system
+    from mbs_models.hydrodynamics import HydroLoads
+    m = build_system(params, n_vehicles=4)
+    hydro = next(v for v in vars(m).values() if isinstance(v, HydroLoads))
+    hydro.current = np.array([0.3, -0.2, 0.05])
+    rng = np.random.default_rng(12)
+    sd = m.mbs.systemData
+    q = hydro._qref + np.asarray(sd.GetODE2Coordinates())
+    for case in range(5):
+        q_t = rng.normal(scale=0.3, size=q.shape)
+        got = hydro.generalized_terms(q, q_t)
+        ref = hydro._generalized_terms_arrays(q, q_t)
+        for name, g, r in zip(("mass", "damping", "force"), got, ref):
+            scale = max(1.0, np.abs(r).max())
+            np.testing.assert_allclose(g, r, rtol=1e-12, atol=1e-12 * scale, err_msg=f"fluid {name}, case {case}")
+    assert np.abs(ref[2]).max() > 1.0, "the current and the motion load the bodies: the comparison is not vacuous"
