@@ -163,6 +163,7 @@ class VehicleAgent:
         self._T_og = np.array(k.T_object_grasp, dtype=float)
         self._gravity = np.array([0.0, 0.0, k.g])
         self._feedforward = np.array([0.0, 0.0, k.weight_feedforward])
+        self._zero_radii = np.zeros(k.n_obstacles)     # d_obs rows already end at the obstacle surface
 
     # -- messages ------------------------------------------------------------------
     def _read_inbox(self, t, R_wv, eta_obj, R_ov):
@@ -214,9 +215,10 @@ class VehicleAgent:
             R0 = MahonyFilter.attitude_from_vectors(r.acc, mag, k.sensors.H_N)
             f = self._mahony = MahonyFilter.from_parameters(k.sensors, R0=R0, mag_reference="heading")
         # in one compiled call: compensate_magnetometer (eq. 41), MahonyFilter.update, eq. 16 and 21
-        # (vehicle_in_object_frame, end_effector_in_vehicle_frame) and eq. 39 inverted
+        # (vehicle_in_object_frame, end_effector_in_vehicle_frame, vehicle_to_end_effector_world) and
+        # eq. 39 inverted
         acc = np.asarray(r.acc, float)
-        _, f.q, f.bias, R_wv, _, T_base_ee, eta_obj, R_ov, p_ee_v, accel_world = kernels.attitude_and_geometry(
+        _, f.q, f.bias, R_wv, _, T_base_ee, eta_obj, R_ov, _, accel_world, d_ee_est = kernels.attitude_and_geometry(
             np.asarray(r.mag, float), self._mag_W, self._mag_H_d, np.asarray(r.gyro, float), acc, f.q, f.bias,
             f.kp, f.ki, f.w_acc, f.w_mag, f.mag_direction, f.reference_code, dt, np.asarray(r.q, float), *self._dh,
             self._T_vb, self._T_og, self._gravity)
@@ -237,9 +239,10 @@ class VehicleAgent:
         self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
         position = self._prop.position()
 
-        others = self._others_obj
-        d_nb = (dict(zip(others, kernels.neighbour_vectors(eta_obj, np.array(list(others.values())), R_wv, R_ov)))
-                if others else {})                                   # eq. 17-18, every neighbour at once
+        others = self._others_obj                                    # eq. 17-18, every neighbour at once
+        nb_rows = (kernels.neighbour_vectors(eta_obj, np.array(list(others.values())), R_wv, R_ov) if others
+                   else np.zeros((0, 3)))
+        d_nb = dict(zip(others, nb_rows))
         if k.mode == "ideal" and r.ideal is not None:
             R_use = r.ideal.R_wv
             d_swarm = r.ideal.d_swarm
@@ -250,8 +253,8 @@ class VehicleAgent:
             R_use = R_wv
             gd = self._desired_position(t)
             d_swarm = None if (gd is None or not all(map(math.isfinite, position.tolist()))) else position - gd
-            d_neighbours = np.array(list(d_nb.values())).reshape(-1, 3)
-            d_ee = est.vehicle_to_end_effector_world(p_ee_v, R_wv)
+            d_neighbours = nb_rows
+            d_ee = d_ee_est
             if not k.n_obstacles:
                 d_obs = np.zeros((0, 3))
             elif r.echo_returns is not None:
@@ -268,7 +271,7 @@ class VehicleAgent:
         obj_env = (None if k.object_half_sizes is None else
                    object_environment_from_vehicle(k.object_half_sizes, eta_obj, R_ov, R_use, d_obs_est))
         forces = vehicle_forces(np.zeros(3) if d_swarm is None else d_swarm, d_neighbours, d_ee, d_obs,
-                                k.gains, np.zeros(len(d_obs)), object_environment=obj_env)
+                                k.gains, self._zero_radii, object_environment=obj_env)
 
         f_world = forces.total + self._feedforward
         wrench = self._vehicle_ctrl.step("transport", R_use, r.gyro, rpy_setpoint=k.rpy_setpoint,

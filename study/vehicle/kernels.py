@@ -643,13 +643,17 @@ def attitude_and_geometry(mag_raw, W, H_d, gyro, acc, q_att, bias, kp, ki, w_acc
     Mahony step (:func:`mahony_step`), eq. 16 and 21 (:func:`arm_geometry`) and the world
     acceleration of eq. 39 inverted, ``R acc + [0, 0, g]``.
 
-    Returns ``(mag, q_att, bias, R, rpy, T_base_ee, eta_obj, R_ov, p_ee_v, accel_world)``.
+    Returns ``(mag, q_att, bias, R, rpy, T_base_ee, eta_obj, R_ov, p_ee_v, accel_world, d_ee)`` with
+    ``d_ee = -R p_ee_v`` the vehicle -> end-effector vector of eq. 21 in the world frame
+    (:func:`study.vehicle.estimation.vehicle_to_end_effector_world`).
     """
     mag = np.linalg.solve(W, mag_raw - H_d)
     q_att, bias, R, rpy = mahony_step(q_att, bias, gyro, acc, mag, True, kp, ki, w_acc, w_mag, mag_direction,
                                       reference, dt)
     T_be, eta, R_ov, p_ee_v = arm_geometry(q, a, d, ca, sa, offset, T_vehicle_base, T_object_grasp)
     accel = np.empty(3)
+    d_ee = np.empty(3)
     for r in range(3):
         accel[r] = (R[r, 0] * acc[0] + R[r, 1] * acc[1] + R[r, 2] * acc[2]) + gravity[r]
-    return mag, q_att, bias, R, rpy, T_be, eta, R_ov, p_ee_v, accel
+        d_ee[r] = -(R[r, 0] * p_ee_v[0] + R[r, 1] * p_ee_v[1] + R[r, 2] * p_ee_v[2])
+    return mag, q_att, bias, R, rpy, T_be, eta, R_ov, p_ee_v, accel, d_ee

@@ -345,7 +345,7 @@ class AcousticNetwork:
             raise ValueError(f"a {kind!r} is addressed to one vehicle: dst cannot be None")
         p = self.params
         data = np.array(payload, dtype=float, copy=True).ravel()
-        if data.size > p.capacity(kind) or not np.all(np.isfinite(data)):
+        if data.size > p.capacity(kind) or not all(map(math.isfinite, data.tolist())):
             raise ValueError(f"{kind!r} payload must hold at most {p.capacity(kind)} "
                              f"finite values, got {data!r}")
         data = data.astype(_FLOAT_DTYPES[p.float_bytes]).astype(float)
@@ -370,7 +370,8 @@ class AcousticNetwork:
         for r in self.nodes:
             if r == src:
                 continue
-            distance = float(np.linalg.norm(self._position(positions, r) - p_src))
+            v = self._position(positions, r) - p_src
+            distance = math.sqrt(float(v @ v))            # np.linalg.norm's arithmetic, without its overhead
             start = t + distance / p.sound_speed
             end = start + air
             is_addressed = r in addressed
