@@ -303,3 +303,29 @@ def test_fluid_kernel_matches_the_batched_array_terms(params):
             scale = max(1.0, np.abs(r).max())
             np.testing.assert_allclose(g, r, rtol=1e-12, atol=1e-12 * scale, err_msg=f"fluid {name}, case {case}")
     assert np.abs(ref[2]).max() > 1.0, "the current and the motion load the bodies: the comparison is not vacuous"
+
+
+def test_world_samples_the_sensors_as_their_own_measure_methods(params):
+    """World._scanning_sensors (one compiled call) gives the readings of Imu, PressureSensor,
+    JointEncoders and ScanningSonar.measure, with the same draws from each sensor's generator."""
+    from study.world.runner import run_scenario
+    r = run_scenario("paper", parameters=params, duration=3.0)
+    w = r.world
+    truth = w.read_truth()
+    g, rho = params.environment.g, params.environment.rho_w
+    # obstacles around the swarm, and a whole turn of the head, so that returns are held
+    centre = truth["positions"].mean(axis=0)
+    w.obstacle_centres = centre + np.array([[9.0, 0.0, 0.0], [0.0, -10.0, 0.5], [-8.0, 3.0, -0.5]])
+    w.obstacle_radii = np.array([2.0, 2.0, 1.5])
+    t = 3.0 + params.sensors.echo_scan_period + 0.1
+    for i in range(w.n):
+        ref_sensors = copy.deepcopy((w.imu[i], w.pressure[i], w.encoders[i], w.echo[i]))
+        got = w._scanning_sensors(i, t, truth, rho * g)
+        imu, ps, enc, sonar = ref_sensors
+        T = truth["poses"][i]
+        acc, gyro, mag = imu.measure(T[:3, :3], truth["acc"][i], truth["omega"][i])
+        returns, ages = sonar.measure(t, T[:3, 3], T[:3, :3], w.obstacle_centres, w.obstacle_radii)
+        ref = (acc, gyro, mag, ps.measure(T[2, 3], rho, g), enc.measure(truth["q"][i]), returns, ages)
+        for name, a, b in zip(("acc", "gyro", "mag", "pressure", "q", "echo returns", "echo ages"), got, ref):
+            np.testing.assert_allclose(a, b, rtol=RTOL, atol=1e-12, equal_nan=True, err_msg=f"vehicle {i + 1} {name}")
+        assert np.isfinite(got[5]).any(), "the head holds some returns: the comparison is not vacuous"

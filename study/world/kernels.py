@@ -36,7 +36,9 @@ def imu_sample(R, accel_world, omega_body, g_E, acc_bias, gyro_bias, sigma_acc, 
 @njit(cache=True)
 def sonar_ping(p, R, u_body, centres, radii, half, min_range, max_range):
     """Range of the first echo of one beam (as ``study.world.sensors.ScanningSonar._ping``); NaN = none."""
-    u = R @ u_body
+    u = np.empty(3)
+    for r in range(3):
+        u[r] = R[r, 0] * u_body[0] + R[r, 1] * u_body[1] + R[r, 2] * u_body[2]
     best = math.inf
     for k in range(centres.shape[0]):
         v = centres[k] - p
@@ -144,3 +146,25 @@ def estimation_errors(positions, i, neighbours, d_neighbours, d_ee, p_ee, d_obst
             w = d_obstacles[o] - ideal[o]
             dobs[o] = math.sqrt(w @ w)
     return dnb_err, dnb_rms, dee_err, dobs, np.abs(thrust).max()
+
+
+@njit(cache=True)
+def vehicle_sensors(R, pos, accel_world, omega_body, g_E, acc_bias, gyro_bias, sigma_acc, sigma_gyro, sigma_mag,
+                    H_N, W, H_d, imu_noise, p_atm, rho_g, p_bias, p_sigma, p_noise, q, resolution,
+                    sectors, angles, centres, radii, half, min_range, max_range, echo_sigma, echo_noise, t,
+                    returns, stamps):
+    """One period of one vehicle's own sensors with a scanning head, in one call:
+    :meth:`study.world.sensors.Imu.measure` (:func:`imu_sample`), ``PressureSensor.measure`` (eq. 43
+    at the depth ``pos[2]``), ``JointEncoders.measure`` (quantisation, half to even) and
+    ``ScanningSonar.measure`` (:func:`sonar_sweep` of ``sectors``, held returns updated in place).
+    The draws are the sensors' own (``imu_noise`` (3,3), ``p_noise``, ``echo_noise``).
+
+    Returns ``(acc, gyro, mag, pressure, q_meas, returns, ages)``.
+    """
+    acc, gyro, mag = imu_sample(R, accel_world, omega_body, g_E, acc_bias, gyro_bias, sigma_acc, sigma_gyro,
+                                sigma_mag, H_N, W, H_d, imu_noise)
+    pressure = p_atm + rho_g * max(pos[2], 0.0) + p_bias + p_sigma * p_noise
+    q_meas = q.copy() if resolution == 0 else resolution * np.rint(q / resolution)
+    sonar_sweep(sectors, angles, pos, R, centres, radii, half, min_range, max_range, echo_sigma, echo_noise, t,
+                returns, stamps)
+    return acc, gyro, mag, pressure, q_meas, returns.copy(), t - stamps

@@ -688,6 +688,17 @@ class ScanningSonar:
             return math.nan
         return best
 
+    def _advance(self, t: float):
+        """Turn the head to ``t``: the sectors passed in ``(t_prev, t]`` (sector 0 at the start) and this
+        period's draws of the range noise, one per sector."""
+        T, n = self.params.echo_scan_period, self.n_sectors
+        t = float(t)
+        first = self._t_prev is None                 # the head starts at sector 0
+        k0 = 0 if first else math.floor(self._t_prev / T * n + 1e-9)
+        k1 = 0 if first else math.floor(t / T * n + 1e-9)
+        self._t_prev = t
+        return kernels.swept_sectors(first, k0, k1, n), self.rng.standard_normal(n)
+
     def measure(self, t: float, p_vehicle, R_wb, sphere_centres, radii) -> tuple[np.ndarray, np.ndarray]:
         """Ping the sectors the head passed in ``(t_prev, t]``; return the held returns.
 
@@ -713,17 +724,11 @@ class ScanningSonar:
         R = _rotation(R_wb, "R_wb").reshape(3, 3)
         c = np.asarray(sphere_centres, float).reshape(-1, 3)
         r = np.asarray(radii, float).reshape(-1)
-        T = self.params.echo_scan_period
-        n = self.n_sectors
         t = float(t)
-        first = self._t_prev is None                 # the head starts at sector 0
-        k0 = 0 if first else math.floor(self._t_prev / T * n + 1e-9)
-        k1 = 0 if first else math.floor(t / T * n + 1e-9)
-        self._t_prev = t
-        noise = self.rng.standard_normal(n)
+        sectors, noise = self._advance(t)
         par = self.params
         # every swept sector pinged (``_ping``) and its held return updated, in the compiled kernel
-        kernels.sonar_sweep(kernels.swept_sectors(first, k0, k1, n), self.angles, p, np.ascontiguousarray(R), c, r,
+        kernels.sonar_sweep(sectors, self.angles, p, np.ascontiguousarray(R), c, r,
                             0.5 * par.echo_beam_width_rad, par.echo_min_range, par.echo_max_range,
                             par.echo_sigma, noise, t, self.returns, self.stamps)
         return self.returns.copy(), t - self.stamps

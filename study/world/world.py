@@ -171,17 +171,19 @@ class World:
         for i, agent in enumerate(self.agents):
             T = truth["poses"][i]
             R, pos = T[:3, :3], T[:3, 3]
-            acc, gyro, mag = self.imu[i].measure(R, truth["acc"][i], truth["omega"][i])
-            returns = ages = None
             if self.scanning:
+                acc, gyro, mag, pressure, q_meas, returns, ages = self._scanning_sensors(i, t, truth, rho * g)
                 echo = self._no_echo              # the beam vectors of the plain echosounder: none
-                returns, ages = self.echo[i].measure(t, pos, R, self.obstacle_centres, self.obstacle_radii)
             else:
+                acc, gyro, mag = self.imu[i].measure(R, truth["acc"][i], truth["omega"][i])
+                returns = ages = None
                 echo = (self.echo[i].measure(pos, R, self.obstacle_centres, self.obstacle_radii)
                         if len(self.obstacle_radii) else np.zeros((0, 3)))
+                pressure = self.pressure[i].measure(pos[2], rho, g)
+                q_meas = self.encoders[i].measure(truth["q"][i])
             readings = SensorReadings(
-                t=self.clocks[i].local(t), echo_returns=returns, echo_ages=ages, acc=acc, gyro=gyro, mag=mag, pressure=self.pressure[i].measure(pos[2], rho, g), echo=echo,
-                q=self.encoders[i].measure(truth["q"][i]),
+                t=self.clocks[i].local(t), echo_returns=returns, echo_ages=ages, acc=acc, gyro=gyro, mag=mag,
+                pressure=pressure, echo=echo, q=q_meas,
                 pressure_startup=self.pressure[i].initialise(rho, g, 0.0) if first else None,
                 ideal=self.ideal_distances(truth, i, t) if self.scenario.estimation == "ideal" else None)
             out = agent.step(readings)
@@ -194,6 +196,24 @@ class World:
         self.network.flush(t, positions)
         self.t_prev = t
         self.truth = truth
+
+    def _scanning_sensors(self, i: int, t: float, truth: dict, rho_g: float):
+        """Vehicle ``i``'s IMU, pressure, encoder and scanning-head readings in one compiled call
+        (:func:`study.world.kernels.vehicle_sensors`): the readings of ``Imu.measure``,
+        ``PressureSensor.measure``, ``JointEncoders.measure`` and ``ScanningSonar.measure``, each
+        sensor drawing from its own generator as there (tests/test_kernels.py compares them)."""
+        imu, ps, sonar = self.imu[i], self.pressure[i], self.echo[i]
+        T = truth["poses"][i]
+        imu_noise = imu.rng.standard_normal((3, 3))
+        p_noise = ps.rng.standard_normal()
+        sectors, echo_noise = sonar._advance(t)
+        sp = self.sensor_params
+        return kernels.vehicle_sensors(
+            T[:3, :3], T[:3, 3], truth["acc"][i], truth["omega"][i], imu.g_E, imu.acc_bias, imu.gyro_bias,
+            imu.sigma_acc, imu.sigma_gyro, imu.sigma_mag, imu._H_N, imu._W, imu._H_d, imu_noise, sp.p_atm, rho_g,
+            ps.bias, sp.pressure_noise_sigma, p_noise, truth["q"][i], float(sp.encoder_resolution), sectors,
+            sonar.angles, self.obstacle_centres, self.obstacle_radii, 0.5 * sp.echo_beam_width_rad,
+            sp.echo_min_range, sp.echo_max_range, sp.echo_sigma, echo_noise, float(t), sonar.returns, sonar.stamps)
 
     def rosv_estimate(self):
         """The surface vehicle's filtered GPS position and velocity (world frame)."""
