@@ -329,3 +329,23 @@ def test_world_samples_the_sensors_as_their_own_measure_methods(params):
         for name, a, b in zip(("acc", "gyro", "mag", "pressure", "q", "echo returns", "echo ages"), got, ref):
             np.testing.assert_allclose(a, b, rtol=RTOL, atol=1e-12, equal_nan=True, err_msg=f"vehicle {i + 1} {name}")
         assert np.isfinite(got[5]).any(), "the head holds some returns: the comparison is not vacuous"
+
+
+def test_compiled_agent_period_matches_the_python_lines(params, monkeypatch):
+    """An agent's compiled second half (VehicleAgent._commands_compiled) gives the time series of the
+    Python lines of VehicleAgent.step, column by column, over 30 s of the paper scenario."""
+    from study.vehicle import agent as agent_module
+    from study.world.runner import run_scenario
+    fused = run_scenario("paper", parameters=params, duration=30.0)
+    assert all(a._fused for a in fused.world.agents), "the paper scenario takes the compiled path"
+    monkeypatch.setattr(agent_module, "FUSED", False)
+    python = run_scenario("paper", parameters=params, duration=30.0)
+    assert not any(a._fused for a in python.world.agents)
+    a, b = fused.timeseries, python.timeseries
+    assert list(a.columns) == list(b.columns) and len(a) == len(b)
+    diff = (a - b).abs().max()
+    scale = b.abs().max().clip(lower=1.0)
+    worst = (diff / scale).sort_values(ascending=False)
+    assert worst.iloc[0] <= 1e-9, f"largest relative difference {worst.iloc[0]:.3g} in column {worst.index[0]}"
+    # not vacuous: the propagator had fixes and the head's returns were tracked in these 30 s
+    assert b["v1_est_x"].notna().any() and b["v1_dobs2_err"].notna().any(), "estimates and tracks in use"

@@ -27,6 +27,7 @@ from study.vehicle.controllers import ArmController, ThrusterAllocator, VehicleC
 from study.vehicle.protocol import Inbox, Outbox
 from study.parameters.schedule import Schedule
 from study.vehicle.potentials import (
+    D_MIN,
     PotentialForces,
     PotentialGains,
     object_environment_from_vehicle,
@@ -36,6 +37,12 @@ from study.vehicle.attitude import MahonyFilter, compensate_magnetometer
 
 #: Stand-in distance vector for an obstacle the echosounder does not see: beyond any influence.
 _FAR = np.array([1e9, 0.0, 0.0])
+_ZERO3 = np.zeros(3)
+_NO_X, _NO_P = np.zeros((2, 2)), np.zeros((2, 2, 2))     # placeholders before the propagator's first fix
+
+#: Whether agents run the compiled second half of their period where it applies (``False`` runs every
+#: line in Python: the reference the tests compare it with).
+FUSED = True
 
 
 @dataclass(frozen=True)
@@ -164,6 +171,15 @@ class VehicleAgent:
         self._gravity = np.array([0.0, 0.0, k.g])
         self._feedforward = np.array([0.0, 0.0, k.weight_feedforward])
         self._zero_radii = np.zeros(k.n_obstacles)     # d_obs rows already end at the obstacle surface
+        g = k.gains
+        self._gains = np.array([g.R, g.k_s, g.k_p, g.d_c, g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o],
+                               dtype=float)
+        self._rpy_setpoint = np.array(k.rpy_setpoint, dtype=float)
+        # the compiled second half of the period (_commands_compiled) covers the usual case: obstacles seen by
+        # the scanning head, no Object-Environment layer, the default CLIK; everything else runs in Python
+        a = self._arm_ctrl
+        self._fused = (FUSED and k.n_obstacles > 0 and k.object_half_sizes is None and a.feedback == "reference"
+                       and a.nullspace == "exact" and a.max_lead is None)
 
     # -- messages ------------------------------------------------------------------
     def _read_inbox(self, t, R_wv, eta_obj, R_ov):
@@ -198,6 +214,54 @@ class VehicleAgent:
             return None
         t1, g1, v1 = self._gd
         return g1 + v1 * (t - t1)
+
+    def _commands_compiled(self, r, t, accel_world, R_wv, eta_obj, nb_rows, d_nb, d_ee) -> AgentOutput:
+        """The rest of :meth:`step` for the usual case in one compiled call (:func:`kernels.agent_commands`):
+        the same steps as the Python lines of :meth:`step` (propagator, eq. 20 and 22, potentials,
+        vehicle controller, allocation, CLIK), which ``tests/test_kernels.py`` compares it with."""
+        k = self.k
+        prop, tracker, pid, alloc, arm = (self._prop, self._tracker, self._vehicle_ctrl.attitude_pid, self._alloc,
+                                          self._arm_ctrl)
+        has_x = prop.x is not None and prop.t is not None
+        dt_pred = float(t - prop.t) if has_x else 0.0
+        gd = self._desired_position(t)
+        has_r_lp, has_prev = pid._r_lp is not None, pid._prev is not None
+        gyro = np.asarray(r.gyro, float)
+        q_meas = np.asarray(r.q, float)
+        q_ref = q_meas.copy() if arm.q_ref is None else arm.q_ref
+        c = k.control
+        (x, P, position, tracker.tracks, d_obs_est, rows, wrench, rpy, pid.p_term, pid.i_term, pid.d_term, pid.integral,
+         r_lp, S, achieved, feasible, finite, arm.q_ref, _, arm.error, arm.w) = kernels.agent_commands(
+            has_x, prop.x if has_x else _NO_X, prop.P if has_x else _NO_P, dt_pred, accel_world,
+            float(prop.accel_sigma), float(prop.z), gd is not None, _ZERO3 if gd is None else gd, nb_rows, d_ee,
+            np.asarray(r.echo_returns, float), np.asarray(r.echo_ages, float), R_wv, tracker.tracks, tracker.gate,
+            self._zero_radii, _FAR, self._gains, D_MIN, self._feedforward, gyro, self._rpy_setpoint,
+            not self._saturated, pid.kp, pid.ki, pid.kd, pid._lp_weight, pid._lp_gain, pid._zmax, pid.dt, pid.wrap,
+            pid._prefilter, pid.integral, pid._r_lp if has_r_lp else gyro, has_r_lp,
+            pid._prev if has_prev else gyro, has_prev, alloc.H_pinv, alloc.H, alloc.max_thrust,
+            q_ref, self._T_des, *self._dh, c.clik_gain, c.clik_damping, c.clik_k0, c.joint_rate_limit, c.dt)
+        if has_x:                               # PositionPropagator.predict's bookkeeping
+            prop.x, prop.P = x, P
+            if dt_pred > 0:
+                prop.t = t
+        else:
+            prop.t = t
+        if pid._prefilter:                      # PID.step's
+            pid._r_lp = r_lp
+        pid._prev = rpy
+        self._vehicle_ctrl.mode = "transport"
+        if not finite:                          # ThrusterAllocator.allocate's
+            raise ValueError(f"ThrusterAllocator.allocate: non-finite demand {wrench}")
+        if feasible:
+            alloc.force_scale = alloc.torque_scale = 1.0
+            alloc.saturated = False
+        else:                                   # saturated: the allocator's own programme
+            S, achieved = alloc.allocate(wrench)
+        self._saturated = bool(alloc.saturated)
+        forces = PotentialForces._from_rows(rows, None)
+        return AgentOutput(thrust=S, q_ref=arm.q_ref.copy(), wrench=achieved, saturated=self._saturated, forces=forces,
+                           R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb, d_ee=d_ee,
+                           d_obstacles=d_obs_est)
 
     # -- one control period --------------------------------------------------------------
     def step(self, r: SensorReadings) -> AgentOutput:
@@ -234,15 +298,17 @@ class VehicleAgent:
                 self._outbox.post("position", eta_obj)
         self._t_prev = t
 
-        # world position: horizontal propagator + depth from pressure (eq. 45)
-        self._prop.predict(t, accel_world[:2])
         self._prop.depth((r.pressure - self._p_atm) / (k.rho * k.g))      # eq. 44-45
-        position = self._prop.position()
-
         others = self._others_obj                                    # eq. 17-18, every neighbour at once
         nb_rows = (kernels.neighbour_vectors(eta_obj, np.array(list(others.values())), R_wv, R_ov) if others
                    else np.zeros((0, 3)))
         d_nb = dict(zip(others, nb_rows))
+        if self._fused and r.echo_returns is not None and not (k.mode == "ideal" and r.ideal is not None):
+            return self._commands_compiled(r, t, accel_world, R_wv, eta_obj, nb_rows, d_nb, d_ee_est)
+
+        # world position: horizontal propagator + depth from pressure (eq. 45)
+        self._prop.predict(t, accel_world[:2])
+        position = self._prop.position()
         if k.mode == "ideal" and r.ideal is not None:
             R_use = r.ideal.R_wv
             d_swarm = r.ideal.d_swarm

@@ -657,3 +657,48 @@ def attitude_and_geometry(mag_raw, W, H_d, gyro, acc, q_att, bias, kp, ki, w_acc
         accel[r] = (R[r, 0] * acc[0] + R[r, 1] * acc[1] + R[r, 2] * acc[2]) + gravity[r]
         d_ee[r] = -(R[r, 0] * p_ee_v[0] + R[r, 1] * p_ee_v[1] + R[r, 2] * p_ee_v[2])
     return mag, q_att, bias, R, rpy, T_be, eta, R_ov, p_ee_v, accel, d_ee
+
+
+@njit(cache=True)
+def agent_commands(has_x, x, P, dt_pred, accel, accel_sigma, z, has_gd, gd, nb_rows, d_ee,
+                   echo_returns, echo_ages, R, tracks, gate, radii, far, gains, d_min, feedforward,
+                   gyro, rpy_setpoint, integrate, kp, ki, kd, lp_weight, lp_gain, zmax, pid_dt, wrap, prefilter,
+                   integral, r_lp, has_r_lp, prev, has_prev, H_pinv, H, max_thrust,
+                   q_ref, T_des, a, d, ca, sa, offset, clik_gain, damping, k0, rate_limit, dt):
+    """The second half of an agent's period (after its inbox) in one call, for the usual case
+    (decentralized estimation, scanning head, no Object-Environment layer, the default CLIK):
+    :meth:`study.vehicle.estimation.PositionPropagator.predict` (:func:`kf_predict`), own position
+    and eq. 20 distance ``eta - G_d``, the held echoes in the world frame (:func:`echo_rows`) and
+    :meth:`~study.vehicle.estimation.ObstacleTracker.update` (:func:`track_update`, eq. 22), the
+    potential forces (:func:`vehicle_force_rows`), the transport wrench (:func:`attitude_wrench`),
+    the direct allocation (:func:`allocate_direct`) and one CLIK step (:func:`clik_rates`).
+
+    ``gains``: ``(R, k_s, k_p, d_c, k_c, WS_max, k_WS, WS_min, k_RA, d_O, k_O)``. Returns a tuple,
+    unpacked by :meth:`study.vehicle.agent.VehicleAgent.step`.
+    """
+    if has_x and dt_pred > 0:
+        x, P = kf_predict(x, P, dt_pred, accel_sigma, accel[:2].copy(), True)
+    position = np.empty(3)
+    velocity = np.zeros(3)
+    if has_x:
+        position[0], position[1] = x[0, 0], x[1, 0]
+        velocity[0], velocity[1] = x[0, 1], x[1, 1]
+    else:
+        position[0] = position[1] = np.nan
+    position[2] = z
+    d_swarm = np.zeros(3)
+    if has_gd and np.isfinite(position[0]) and np.isfinite(position[1]) and np.isfinite(position[2]):
+        d_swarm = position - gd
+    tracks = track_update(tracks, echo_rows(echo_returns, echo_ages, R, velocity), gate)
+    d_obs_est = -tracks
+    rows = vehicle_force_rows(d_swarm, nb_rows, d_ee, finite_or(d_obs_est, far), radii, gains[0], gains[1],
+                              gains[2], gains[3], gains[4], gains[5], gains[6], gains[7], gains[8], gains[9],
+                              gains[10], d_min)
+    f_world = rows[rows.shape[0] - 1] + feedforward
+    wrench, rpy, p, i, dd, integral, r_lp = attitude_wrench(R, f_world, gyro, rpy_setpoint, integrate, kp, ki, kd,
+                                                            lp_weight, lp_gain, zmax, pid_dt, wrap, prefilter,
+                                                            integral, r_lp, has_r_lp, prev, has_prev)
+    S, achieved, feasible, finite = allocate_direct(H_pinv, H, wrench, max_thrust, 1e-12)
+    qdot, err, w = clik_rates(q_ref, a, d, ca, sa, offset, T_des, clik_gain, damping, k0, rate_limit, True)
+    return (x, P, position, tracks, d_obs_est, rows, wrench, rpy, p, i, dd, integral, r_lp, S, achieved,
+            feasible, finite, q_ref + qdot * dt, qdot, err, w)

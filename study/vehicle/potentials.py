@@ -773,14 +773,15 @@ class PotentialForces:
             object.__setattr__(self, fld.name, _readonly(value))
 
     @classmethod
-    def _from_rows(cls, rows: np.ndarray, object_environment: np.ndarray) -> "PotentialForces":
+    def _from_rows(cls, rows: np.ndarray, object_environment: np.ndarray | None) -> "PotentialForces":
         """From the (6 + m, 3) rows of :func:`study.vehicle.kernels.vehicle_force_rows` (already checked
         shapes; the last row is the sum of the others): read-only views of one array instead of the
-        field-by-field checks and copies; ``total`` is that sum plus ``object_environment``."""
+        field-by-field checks and copies; ``total`` is that sum plus ``object_environment`` (None: the
+        layer is off, zero)."""
         rows = np.asarray(rows, dtype=float)
         rows.setflags(write=False)        # the caller's fresh array becomes the read-only store of the fields
         self = object.__new__(cls)
-        oe = object_environment if object_environment is _ZERO3 else _readonly(object_environment)
+        oe = _ZERO3 if object_environment is None else _readonly(object_environment)
         total = rows[-1] if oe is _ZERO3 else _readonly(rows[-1] + oe)     # + 0 changes no sum
         self.__dict__.update(swarm=rows[0], polygon=rows[1], collisions=rows[2], ws=rows[3], racoll=rows[4],
                              obstacles=rows[5:-1], object_environment=oe, _total=total)
@@ -880,7 +881,7 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     rows = kernels.vehicle_force_rows(ds, dn, de, do, radii, g.R, g.k_s, g.k_p, g.d_c,
                                       g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o, d_min)
     if object_environment is None:
-        obj_env = _ZERO3
+        obj_env = None
     else:
         obj_env = object_environment_force(object_environment, g.d_oe, g.k_oe,
                                            d_min=d_min).sum(axis=0)
