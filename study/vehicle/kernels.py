@@ -160,6 +160,26 @@ def kernel_projection(J, x):
 
 
 @njit(cache=True)
+def _times(M, x):
+    """``M x`` by loops (numba's ``@`` calls BLAS, costly on a 6x7 matrix)."""
+    out = np.zeros(M.shape[0])
+    for r in range(M.shape[0]):
+        for c in range(M.shape[1]):
+            out[r] += M[r, c] * x[c]
+    return out
+
+
+@njit(cache=True)
+def _transpose_times(M, x):
+    """``M^T x`` by loops."""
+    out = np.zeros(M.shape[1])
+    for r in range(M.shape[0]):
+        for c in range(M.shape[1]):
+            out[c] += M[r, c] * x[r]
+    return out
+
+
+@njit(cache=True)
 def _spd_solve(A, B):
     """``(A^-1 B, det A)`` for a symmetric positive definite ``A`` by Cholesky; ``det = 0`` (and the
     solve left undone, zeros) when a pivot is not positive (``A`` singular or indefinite)."""
@@ -214,10 +234,19 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
             Rd[r, c] = T_des[r, 0] * T[_NJ, c, 0] + T_des[r, 1] * T[_NJ, c, 1] + T_des[r, 2] * T[_NJ, c, 2]
     err[3:] = log_so3(Rd)
     v = gain * err
-    A0 = J @ J.T
-    A = A0 + (damping * damping) * np.eye(6)
-    J_star = _spd_solve(A, J)[0].T
-    qdot = J_star @ v
+    A0 = np.empty((6, 6))                      # J J^T
+    for r in range(6):
+        for c in range(r, 6):
+            acc = 0.0
+            for k in range(_NJ):
+                acc += J[r, k] * J[c, k]
+            A0[r, c] = acc
+            A0[c, r] = acc
+    A = A0.copy()
+    for r in range(6):
+        A[r, r] += damping * damping
+    X = _spd_solve(A, J)[0]                    # J* = X^T = J^T (J J^T + k^2 I)^-1
+    qdot = _transpose_times(X, v)
     B, det = _spd_solve(A0, J)                 # (J J^T)^-1 J and det(J J^T) (0: rank deficient)
     w = 0.0
     grad = np.zeros(_NJ)
@@ -231,11 +260,11 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
             # squared length of the minors' vector (Cauchy-Binet), so the rank test is kernel_projection's
             big = max(1.0, np.abs(J).max())
             if det > 1e-20 * big ** 12:
-                qdot = qdot + (qdot0 - B.T @ (J @ qdot0))
+                qdot = qdot + (qdot0 - _transpose_times(B, _times(J, qdot0)))
             else:
                 qdot = qdot + kernel_projection(J, qdot0)
         else:
-            qdot = qdot + qdot0 - J_star @ (J @ qdot0)
+            qdot = qdot + qdot0 - _transpose_times(X, _times(J, qdot0))
     peak = np.abs(qdot).max()
     if peak > rate_limit:
         qdot = qdot * (rate_limit / peak)
@@ -366,8 +395,18 @@ def attitude_moment(rpy, p_plus_i, d_term):
     """``W(rpy)^-T (Kp e + Ki int e) + d_term`` of the vehicle controller (Fig. 13)."""
     ph, th = rpy[0], rpy[1]
     sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
-    W = np.array([[1.0, 0.0, -sth], [0.0, cph, sph * cth], [0.0, -sph, cph * cth]])
-    return np.linalg.solve(W.T.copy(), p_plus_i) + d_term
+    # W^T = [[1, 0, 0], [0, c_ph, -s_ph], [-s_th, s_ph c_th, c_ph c_th]] (lower block form):
+    # forward substitution, the first row and the 2x2 block [[c_ph, -s_ph], [s_ph c_th, c_ph c_th]]
+    # (determinant c_th) solved by Cramer's rule
+    b0 = p_plus_i[0]
+    r1 = p_plus_i[1]
+    r2 = p_plus_i[2] + sth * b0
+    det = cph * (cph * cth) + sph * (sph * cth)
+    out = np.empty(3)
+    out[0] = b0 + d_term[0]
+    out[1] = (r1 * (cph * cth) + sph * r2) / det + d_term[1]
+    out[2] = (cph * r2 - (sph * cth) * r1) / det + d_term[2]
+    return out
 
 
 @njit(cache=True)
@@ -539,25 +578,35 @@ def solve(A, b):
 @njit(cache=True)
 def kf_predict(x, P, dt, accel_sigma, accel, use_accel):
     """Prediction of :meth:`study.vehicle.estimation.PositionPropagator.predict` over ``dt`` > 0."""
-    F = np.array([[1.0, dt], [0.0, 1.0]])
+    # F = [[1, dt], [0, 1]]: x F^T and F P F^T written out (the products by 0 and 1 are exact)
     s2 = accel_sigma ** 2
-    Qn = np.array([[s2 * (dt ** 4 / 4), s2 * (dt ** 3 / 2)], [s2 * (dt ** 3 / 2), s2 * dt ** 2]])
-    x = x @ F.T
-    if use_accel:
-        x[:, 0] += 0.5 * dt * dt * accel
-        x[:, 1] += dt * accel
+    q00, q01, q11 = s2 * (dt ** 4 / 4), s2 * (dt ** 3 / 2), s2 * dt ** 2
+    x2 = np.empty_like(x)
     P2 = np.empty_like(P)
-    for k in range(P.shape[0]):
-        P2[k] = F @ P[k] @ F.T + Qn
-    return x, P2
+    for k in range(x.shape[0]):
+        x2[k, 0] = x[k, 0] + x[k, 1] * dt
+        x2[k, 1] = x[k, 1]
+        if use_accel:
+            x2[k, 0] += 0.5 * dt * dt * accel[k]
+            x2[k, 1] += dt * accel[k]
+        m00 = P[k, 0, 0] + dt * P[k, 1, 0]            # F P
+        m01 = P[k, 0, 1] + dt * P[k, 1, 1]
+        m10, m11 = P[k, 1, 0], P[k, 1, 1]
+        P2[k, 0, 0] = (m00 + m01 * dt) + q00          # (F P) F^T + Q
+        P2[k, 0, 1] = m01 + q01
+        P2[k, 1, 0] = (m10 + m11 * dt) + q01
+        P2[k, 1, 1] = m11 + q11
+    return x2, P2
 
 
 @njit(cache=True)
 def echo_rows(returns_body, ages, R_wv, velocity):
     """Held sonar returns in the world frame with the own motion since each ping removed (agent, eq. 22)."""
-    rel = returns_body @ R_wv.T
+    rel = np.empty_like(returns_body)
     for k in range(rel.shape[0]):
-        rel[k] -= ages[k] * velocity
+        b0, b1, b2 = returns_body[k, 0], returns_body[k, 1], returns_body[k, 2]
+        for c in range(3):
+            rel[k, c] = (R_wv[c, 0] * b0 + R_wv[c, 1] * b1 + R_wv[c, 2] * b2) - ages[k] * velocity[c]
     return rel
 
 
@@ -590,12 +639,12 @@ def allocate_direct(H_pinv, H, tau, max_thrust, tol):
     for c in range(tau.shape[0]):
         if not np.isfinite(tau[c]):
             finite = False
-    S = H_pinv @ tau
+    S = _times(H_pinv, tau)
     ok = True
     for k in range(S.shape[0]):
         if not abs(S[k]) <= max_thrust[k] * (1.0 + tol):
             ok = False
-    return S, H @ S, ok, finite
+    return S, _times(H, S), ok, finite
 
 
 @njit(cache=True)
