@@ -269,7 +269,7 @@ class AcousticNetwork:
                 raise ValueError(f"positions must have shape ({self.n_vehicles + 1}, 3) "
                                  f"(vehicles then the surface vehicle), got {arr.shape}")
             p = arr[node]
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not all(map(math.isfinite, p.tolist())):
             raise ValueError(f"position of node {node} must be 3 finite numbers, got {p!r}")
         return p
 

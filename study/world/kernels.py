@@ -29,7 +29,9 @@ def imu_sample(R, accel_world, omega_body, g_E, acc_bias, gyro_bias, sigma_acc, 
     acc = _transpose_apply(R, accel_world - g_E) + acc_bias + sigma_acc * noise[0]
     gyro = omega_body + gyro_bias + sigma_gyro * noise[1]
     h_b = _transpose_apply(R, H_N)
-    mag = W @ h_b + H_d + sigma_mag * noise[2]
+    mag = np.empty(3)
+    for r in range(3):
+        mag[r] = (W[r, 0] * h_b[0] + W[r, 1] * h_b[1] + W[r, 2] * h_b[2]) + H_d[r] + sigma_mag * noise[2, r]
     return acc, gyro, mag
 
 
@@ -67,9 +69,12 @@ def swept_sectors(first, k0, k1, n):
     once after a full turn), as unique indices (``ScanningSonar.measure``)."""
     if first:
         return np.zeros(1, dtype=np.int64)
-    if k1 - k0 > n:
+    if k1 - k0 >= n:
         return np.arange(n)
-    return np.unique(np.arange(k0 + 1, k1 + 1) % n)
+    hit = np.zeros(n, dtype=np.bool_)
+    for k in range(k0 + 1, k1 + 1):
+        hit[k % n] = True
+    return np.nonzero(hit)[0]            # in increasing order, each once (as np.unique)
 
 
 @njit(cache=True)
