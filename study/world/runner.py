@@ -223,6 +223,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     rec = Recorder(columns(n_vehicles, len(sc.obstacles)), n_ctrl + 1)
     state = {"next": 0.0, "k": 0, "failure": None, "h": p.simulation.step, "t_print": 0.0}
     wall0 = time.perf_counter()
+    state["t_print"] = wall0             # the first progress line after 2 s, not at the first period
 
     def hook(mbs, _t_solver):
         t = control_instant(mbs, state, dt)           # the state's own time, not Exudyn's t_start + h
