@@ -13,7 +13,7 @@ from numba import njit
 
 
 @njit(cache=True)
-def _rotation(e0, e1, e2, e3):
+def rotation_of_euler_parameters(e0, e1, e2, e3):
     """Body-to-world rotation of Euler parameters (as ``hydrodynamics.euler_parameters_to_rotation``)."""
     A = np.empty((3, 3))
     A[0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
@@ -40,18 +40,18 @@ def constraint_violation(q, n, local_R, local_p, child, cog, base_R, base_p, gra
     ``q`` (1 + n + 7n, 7): position and Euler parameters of the object, the n vehicles and their
     links, in that order (as :meth:`mbs_models.system.Model.constraint_violation` reads them).
     """
-    R_obj = _rotation(q[0, 3], q[0, 4], q[0, 5], q[0, 6])
+    R_obj = rotation_of_euler_parameters(q[0, 3], q[0, 4], q[0, 5], q[0, 6])
     p_obj = q[0, :3]
     jp = ja = gp = gr = 0.0
     for i in range(n):
         r = q[1 + i]
-        R_v = _rotation(r[3], r[4], r[5], r[6])
+        R_v = rotation_of_euler_parameters(r[3], r[4], r[5], r[6])
         p_v = r[:3] - R_v @ cog[i]
         R_par = R_v @ base_R
         p_par = R_v @ base_p + p_v
         for k in range(7):
             s = q[1 + n + 7 * i + k]
-            R_l = _rotation(s[3], s[4], s[5], s[6])
+            R_l = rotation_of_euler_parameters(s[3], s[4], s[5], s[6])
             p_l = s[:3]
             p_child = R_l @ child[i, k] + p_l
             jp = max(jp, _norm3(p_child[0] - p_par[0], p_child[1] - p_par[1], p_child[2] - p_par[2]))
@@ -77,7 +77,7 @@ def kinematic_state(q, q_t, q_tt, n, cog, ee_local):
     """
     T = np.zeros((q.shape[0], 4, 4))
     for b in range(q.shape[0]):
-        T[b, :3, :3] = _rotation(q[b, 3], q[b, 4], q[b, 5], q[b, 6])
+        T[b, :3, :3] = rotation_of_euler_parameters(q[b, 3], q[b, 4], q[b, 5], q[b, 6])
         T[b, :3, 3] = q[b, :3]
         T[b, 3, 3] = 1.0
     veh = T[1:1 + n].copy()

@@ -169,24 +169,27 @@ class PositionPropagator:
         to the current state through the measurement model ``p(t_meas) = p(t) - v(t) (t - t_meas)``,
         so a moving vehicle does not take an old position for its present one.
         """
-        xy = np.asarray(xy, float)
-        lag = 0.0 if t_meas is None else max(float(t - t_meas), 0.0)
-        if self.x is None:
-            self.x = np.column_stack([xy, np.zeros(2)])
-            self.P = np.array([np.diag([self.fix_sigma ** 2, 1.0])] * 2)
-            self.t = t
+        xy, lag = self._start(t, xy, t_meas)
+        if lag is None:
             return
         self.predict(t)
         self.x, self.P = kernels.kf_fix(self.x, self.P, xy, lag, float(self.fix_sigma))
 
-    def _fix_python(self, t: float, xy, t_meas: float | None = None) -> None:
-        """:meth:`fix` in numpy: the reference of its compiled kernel (tests/test_kernels.py)."""
+    def _start(self, t, xy, t_meas):
+        """The fix as floats and its age; the first fix initialises the filter (age None: nothing more to do)."""
         xy = np.asarray(xy, float)
         lag = 0.0 if t_meas is None else max(float(t - t_meas), 0.0)
         if self.x is None:
             self.x = np.column_stack([xy, np.zeros(2)])
             self.P = np.array([np.diag([self.fix_sigma ** 2, 1.0])] * 2)
             self.t = t
+            return xy, None
+        return xy, lag
+
+    def _fix_python(self, t: float, xy, t_meas: float | None = None) -> None:
+        """:meth:`fix` in numpy: the reference of its compiled kernel (tests/test_kernels.py)."""
+        xy, lag = self._start(t, xy, t_meas)
+        if lag is None:
             return
         self._predict_python(t)
         Hm = np.array([1.0, -lag])

@@ -22,6 +22,8 @@ import math
 import numpy as np
 from numba import njit
 
+from mbs_models.kernels import rotation_of_euler_parameters
+
 #: Number of joints of the arm (Table 6).
 _NJ = 7
 
@@ -273,13 +275,9 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
 
 @njit(cache=True)
 def _quat_to_matrix(q):
+    """Rotation of the normalised quaternion ``[w, x, y, z]`` (as ``attitude.quat_to_matrix``)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
-    R = np.empty((3, 3))
-    R[0, 0], R[0, 1], R[0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    R[1, 0], R[1, 1], R[1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    R[2, 0], R[2, 1], R[2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
-    return R
+    return rotation_of_euler_parameters(q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
 @njit(cache=True)
