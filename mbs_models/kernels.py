@@ -11,21 +11,7 @@ import math
 import numpy as np
 from numba import njit
 
-
-@njit(cache=True)
-def rotation_of_euler_parameters(e0, e1, e2, e3):
-    """Body-to-world rotation of Euler parameters (as ``hydrodynamics.euler_parameters_to_rotation``)."""
-    A = np.empty((3, 3))
-    A[0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
-    A[0, 1] = 2 * (e1 * e2 - e0 * e3)
-    A[0, 2] = 2 * (e1 * e3 + e0 * e2)
-    A[1, 0] = 2 * (e1 * e2 + e0 * e3)
-    A[1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
-    A[1, 2] = 2 * (e2 * e3 - e0 * e1)
-    A[2, 0] = 2 * (e1 * e3 - e0 * e2)
-    A[2, 1] = 2 * (e2 * e3 + e0 * e1)
-    A[2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
-    return A
+from mbs_models.rotations import rotation_of_euler_parameters
 
 
 @njit(cache=True)

@@ -1,14 +1,16 @@
 """Elementary rotations and the ZYX (roll, pitch, yaw) convention used throughout the project.
 
 ``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps body (rotated-frame) vectors into the world (reference)
-frame, as in Fossen and the paper's SNAME notation. Pure numpy: the one home of these conversions
-for the model builders, the parameter loader, the sensors and the controllers.
+frame, as in Fossen and the paper's SNAME notation. Numpy, plus one numba-compiled function for the
+compiled kernels: the one home of these conversions for the model builders, the parameter loader,
+the sensors and the controllers.
 """
 from __future__ import annotations
 
 import math
 
 import numpy as np
+from numba import njit
 
 
 def rot_x(a) -> np.ndarray:
@@ -65,3 +67,19 @@ def rotation_to_rpy(R) -> np.ndarray:
     return np.array([math.atan2(R[2, 1], R[2, 2]),
                      -math.asin(max(-1.0, min(1.0, R[2, 0]))),
                      math.atan2(R[1, 0], R[0, 0])])
+
+
+@njit(cache=True)
+def rotation_of_euler_parameters(e0, e1, e2, e3):
+    """Body-to-world rotation of Euler parameters (as ``hydrodynamics.euler_parameters_to_rotation``)."""
+    A = np.empty((3, 3))
+    A[0, 0] = 1 - 2 * (e2 * e2 + e3 * e3)
+    A[0, 1] = 2 * (e1 * e2 - e0 * e3)
+    A[0, 2] = 2 * (e1 * e3 + e0 * e2)
+    A[1, 0] = 2 * (e1 * e2 + e0 * e3)
+    A[1, 1] = 1 - 2 * (e1 * e1 + e3 * e3)
+    A[1, 2] = 2 * (e2 * e3 - e0 * e1)
+    A[2, 0] = 2 * (e1 * e3 - e0 * e2)
+    A[2, 1] = 2 * (e2 * e3 + e0 * e1)
+    A[2, 2] = 1 - 2 * (e1 * e1 + e2 * e2)
+    return A

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mbs_models.kernels import rotation_of_euler_parameters
+from mbs_models.rotations import rotation_of_euler_parameters
 
 #: Number of joints of the arm (Table 6).
 _NJ = 7
