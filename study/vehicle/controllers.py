@@ -632,9 +632,12 @@ class ArmController:
     ``q_ref`` starts at the first measured ``q`` and is the reference of the joint servos.
 
     Null-space projector: by default ``I - J_r^+ J`` with the exact right pseudo-inverse of
-    eq. (33), computed from the SVD as the projector onto the kernel of ``J`` (the right
-    singular vectors beyond the 6th), so that the manipulability motion does not move the
-    end-effector to first order even though the primary task uses the damped ``J*``.
+    eq. (33), the projector onto the kernel of ``J``, so that the manipulability motion does not
+    move the end-effector to first order even though the primary task uses the damped ``J*``.
+    The compiled path (:func:`study.vehicle.kernels.clik_rates`) applies it as
+    ``qdot_0 - J^T (J J^T)^-1 J qdot_0`` with a Cholesky solve; this Python path
+    (:func:`kernel_projection`) uses the signed 6x6 minors of ``J``; both fall back to the SVD
+    (right singular vectors beyond the 6th) when ``J`` is nearly rank deficient.
     ``nullspace='damped'`` uses ``I - J* J`` instead; it leaks ``k^2 (J J^T + k^2 I)^-1 J
     qdot_0`` into the end-effector velocity.
 
