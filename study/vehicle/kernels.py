@@ -223,7 +223,9 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
     The same steps as :meth:`study.vehicle.controllers.ArmController.joint_rates` without a desired
     end-effector velocity: pose error (position; rotation vector of ``R_d R^T``), damped inverse
     ``J^T (J J^T + k^2 I)^-1``, manipulability gradient projected on the kernel of ``J`` (exact) or
-    through ``I - J* J`` (damped), then the rate limit scaling the whole vector.
+    through ``I - J* J`` (damped), then the rate limit scaling the whole vector. Both solves are
+    Cholesky factorisations of the symmetric positive definite 6x6 matrices (:func:`_spd_solve`),
+    where the Python path uses LU: the rates agree to about 1e-12 relative (tests/test_kernels.py).
     """
     T = link_transforms(q, a, d, ca, sa, offset)
     J = _jacobian(T)
