@@ -225,7 +225,7 @@ def clik_rates(q, a, d, ca, sa, offset, T_des, gain, damping, k0, rate_limit, ex
     ``J^T (J J^T + k^2 I)^-1``, manipulability gradient projected on the kernel of ``J`` (exact) or
     through ``I - J* J`` (damped), then the rate limit scaling the whole vector. Both solves are
     Cholesky factorisations of the symmetric positive definite 6x6 matrices (:func:`_spd_solve`),
-    where the Python path uses LU: the rates agree to about 1e-12 relative (tests/test_kernels.py).
+    where the Python path uses LU: the rates agree to round-off (tests/test_kernels.py, within 1e-9).
     """
     T = link_transforms(q, a, d, ca, sa, offset)
     J = _jacobian(T)
