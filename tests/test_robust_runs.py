@@ -52,11 +52,13 @@ def test_diverged_run_exits_1_with_time_and_cause_and_keeps_previous_results(rep
 
 def test_sigint_stops_within_a_second_exits_130_and_keeps_previous_results(tmp_path):
     reports = tmp_path / "reports"
-    before = plant(reports / "runs" / "hold-30s")
+    # 600 s simulated: long enough to be interrupted at the compiled code's speed (the first progress
+    # line comes after 2 s of wall time, the signal 1 s later)
+    before = plant(reports / "runs" / "hold-600s")
     env = dict(os.environ, IAUV_REPORTS_DIR=str(reports), PYTHONPATH=str(PROJ_ROOT), MPLBACKEND="Agg")
     err_path = tmp_path / "stderr.txt"
     with open(err_path, "w") as err_file:
-        proc = subprocess.Popen([sys.executable, "-m", "study", "run", "--scenario", "hold", "--duration", "30"],
+        proc = subprocess.Popen([sys.executable, "-m", "study", "run", "--scenario", "hold", "--duration", "600"],
                                 cwd=PROJ_ROOT, env=env, stdout=subprocess.PIPE, stderr=err_file, text=True)
         deadline = time.monotonic() + 240
         while "simulated" not in err_path.read_text() and time.monotonic() < deadline and proc.poll() is None:
@@ -77,12 +79,12 @@ def test_sigint_stops_within_a_second_exits_130_and_keeps_previous_results(tmp_p
     assert "interrupted by Ctrl-C at t = " in err and "marked incomplete" in err, err
     # the requirement is 1 s; the margin is for a loaded shared machine (0.26 s measured on this machine)
     assert stopped < 3.0, f"Ctrl-C took {stopped:.2f} s to stop the run"
-    assert snapshot(reports / "runs" / "hold-30s") == before, "Ctrl-C changed the earlier results"
-    partial = [p for p in (reports / "runs").iterdir() if p.name.startswith("hold-30s.partial-")]
+    assert snapshot(reports / "runs" / "hold-600s") == before, "Ctrl-C changed the earlier results"
+    partial = [p for p in (reports / "runs").iterdir() if p.name.startswith("hold-600s.partial-")]
     assert len(partial) == 1, list((reports / "runs").iterdir())
     summary = json.loads((partial[0] / "summary.json").read_text())
     assert summary["completed"] is False and summary["failure"].startswith("interrupted by Ctrl-C")
-    assert summary["simulated_time"] < 30
+    assert summary["simulated_time"] < 600
     assert not [p for p in (reports / "runs").iterdir() if p.name.startswith(".")], "temporary folders left"
 
 
