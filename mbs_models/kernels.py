@@ -86,15 +86,6 @@ def kinematic_state(q, q_t, q_tt, n, cog, ee_local):
 
 
 @njit(cache=True)
-def _cross3(u, w):
-    out = np.empty(3)
-    out[0] = u[1] * w[2] - u[2] * w[1]
-    out[1] = u[2] * w[0] - u[0] * w[2]
-    out[2] = u[0] * w[1] - u[1] * w[0]
-    return out
-
-
-@njit(cache=True)
 def hydro_terms(qn, vn, ep_to_a, ep_to_g, minus_skew_r, current, added_mass, linear_damping, quadratic_damping,
                 centre_offsets):
     """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks of the fluid loads (as
