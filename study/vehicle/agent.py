@@ -171,9 +171,6 @@ class VehicleAgent:
         self._gravity = np.array([0.0, 0.0, k.g])
         self._feedforward = np.array([0.0, 0.0, k.weight_feedforward])
         self._zero_radii = np.zeros(k.n_obstacles)     # d_obs rows already end at the obstacle surface
-        g = k.gains
-        self._gains = np.array([g.R, g.k_s, g.k_p, g.d_c, g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o],
-                               dtype=float)
         self._rpy_setpoint = np.array(k.rpy_setpoint, dtype=float)
         # the compiled second half of the period (_commands_compiled) covers the usual case: obstacles seen by
         # the scanning head, no Object-Environment layer, the default CLIK; everything else runs in Python
@@ -235,7 +232,7 @@ class VehicleAgent:
             has_x, prop.x if has_x else _NO_X, prop.P if has_x else _NO_P, dt_pred, accel_world,
             float(prop.accel_sigma), float(prop.z), gd is not None, _ZERO3 if gd is None else gd, nb_rows, d_ee,
             np.asarray(r.echo_returns, float), np.asarray(r.echo_ages, float), R_wv, tracker.tracks, tracker.gate,
-            self._zero_radii, _FAR, self._gains, D_MIN, self._feedforward, gyro, self._rpy_setpoint,
+            self._zero_radii, _FAR, k.gains.kernel_array(), D_MIN, self._feedforward, gyro, self._rpy_setpoint,
             not self._saturated, pid.kp, pid.ki, pid.kd, pid._lp_weight, pid._lp_gain, pid._zmax, pid.dt, pid.wrap,
             pid._prefilter, pid.integral, pid._r_lp if has_r_lp else gyro, has_r_lp,
             pid._prev if has_prev else gyro, has_prev, alloc.H_pinv, alloc.H, alloc.max_thrust,

@@ -442,11 +442,14 @@ def _along(out, row, f, v0, v1, v2, add):
 
 
 @njit(cache=True)
-def vehicle_force_rows(ds, dn, de, do, radii, R, k_s, k_p, d_c, k_c, ws_max, k_ws, ws_min, k_ra, d_o, k_o,
-                       d_min):
+def vehicle_force_rows(ds, dn, de, do, radii, gains, d_min):
     """The potential forces of :func:`study.vehicle.potentials.vehicle_forces` (eq. 3, 5, 7, 10, 12, 14)
     as rows: swarm, polygon, collisions, ws, racoll, one per obstacle, then their sum
-    ``((swarm + polygon + collisions) + (ws + racoll)) + sum of the obstacle rows``; shape (6 + m, 3)."""
+    ``((swarm + polygon + collisions) + (ws + racoll)) + sum of the obstacle rows``; shape (6 + m, 3).
+    ``gains``: ``(R, k_s, k_p, d_c, k_c, WS_max, k_WS, WS_min, k_RA, d_O, k_O)``
+    (:meth:`study.vehicle.potentials.PotentialGains.kernel_array`)."""
+    R, k_s, k_p, d_c, k_c = gains[0], gains[1], gains[2], gains[3], gains[4]
+    ws_max, k_ws, ws_min, k_ra, d_o, k_o = gains[5], gains[6], gains[7], gains[8], gains[9], gains[10]
     m = do.shape[0]
     for j in range(m):
         if radii[j] < 0.0:
@@ -722,7 +725,7 @@ def agent_commands(has_x, x, P, dt_pred, accel, accel_sigma, z, has_gd, gd, nb_r
     potential forces (:func:`vehicle_force_rows`), the transport wrench (:func:`attitude_wrench`),
     the direct allocation (:func:`allocate_direct`) and one CLIK step (:func:`clik_rates`).
 
-    ``gains``: ``(R, k_s, k_p, d_c, k_c, WS_max, k_WS, WS_min, k_RA, d_O, k_O)``. Returns a tuple,
+    ``gains``: :meth:`study.vehicle.potentials.PotentialGains.kernel_array`. Returns a tuple,
     unpacked by :meth:`study.vehicle.agent.VehicleAgent.step`.
     """
     if has_x and dt_pred > 0:
@@ -740,9 +743,7 @@ def agent_commands(has_x, x, P, dt_pred, accel, accel_sigma, z, has_gd, gd, nb_r
         d_swarm = position - gd
     tracks = track_update(tracks, echo_rows(echo_returns, echo_ages, R, velocity), gate)
     d_obs_est = -tracks
-    rows = vehicle_force_rows(d_swarm, nb_rows, d_ee, finite_or(d_obs_est, far), radii, gains[0], gains[1],
-                              gains[2], gains[3], gains[4], gains[5], gains[6], gains[7], gains[8], gains[9],
-                              gains[10], d_min)
+    rows = vehicle_force_rows(d_swarm, nb_rows, d_ee, finite_or(d_obs_est, far), radii, gains, d_min)
     f_world = rows[rows.shape[0] - 1] + feedforward
     wrench, rpy, p, i, dd, integral, r_lp = attitude_wrench(R, f_world, gyro, rpy_setpoint, integrate, kp, ki, kd,
                                                             lp_weight, lp_gain, zmax, pid_dt, wrap, prefilter,

@@ -138,35 +138,6 @@ def _repulsive_inverse_square(d, bound: float, k: float, d_min: float):
     return _finish(out, d)
 
 
-def _length(v) -> float:
-    """Length of a 3-vector of floats, summed in the order of ``np.linalg.norm(..., axis=-1)``."""
-    return math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-
-
-def _attract(d: float, bound: float, k: float) -> float:
-    """:func:`_attractive_quadratic` of one float distance."""
-    if d != d:
-        return math.nan
-    excess = d - bound if d >= bound else 0.0
-    return -k * (excess * excess) + 0.0
-
-
-def _repulse(d: float, bound: float, k: float, d_min: float) -> float:
-    """:func:`_repulsive_inverse_square` of one float distance (``d_min`` already checked)."""
-    if d != d:
-        return math.nan
-    dc = d if d > d_min else d_min
-    return k * (1.0 / (dc * dc) - 1.0 / bound**2) if dc < bound else 0.0
-
-
-def _along(f: float, v) -> list:
-    """:func:`force_along` for one float magnitude and one 3-vector of floats."""
-    n = _length(v)
-    if not n > 0.0:
-        return [f * 0.0, f * 0.0, f * 0.0]
-    return [f * (v[0] / n), f * (v[1] / n), f * (v[2] / n)]
-
-
 def _rows(x, name: str) -> np.ndarray:
     """Array of 3-vectors as shape (m, 3); an empty input gives shape (0, 3)."""
     a = np.asarray(x, dtype=float)
@@ -695,6 +666,17 @@ class PotentialGains:
         if self.ws_min >= self.ws_max:
             raise ValueError(f"ws_min ({self.ws_min}) must be below ws_max ({self.ws_max})")
 
+    def kernel_array(self) -> np.ndarray:
+        """``(R, k_s, k_p, d_c, k_c, WS_max, k_WS, WS_min, k_RA, d_O, k_O)`` as the float array the
+        compiled force kernel takes (:func:`study.vehicle.kernels.vehicle_force_rows`); built once."""
+        arr = self.__dict__.get("_kernel_array")
+        if arr is None:
+            arr = np.array([self.R, self.k_s, self.k_p, self.d_c, self.k_c, self.ws_max, self.k_ws, self.ws_min,
+                            self.k_ra, self.d_o, self.k_o], dtype=float)
+            arr.setflags(write=False)
+            object.__setattr__(self, "_kernel_array", arr)
+        return arr
+
     @classmethod
     def from_parameters(cls, p: Any, *, d_oe: float | None = None,
                         k_oe: float | None = None) -> "PotentialGains":
@@ -878,8 +860,7 @@ def vehicle_forces(d_swarm, d_neighbours, d_ee, d_obstacles, gains: PotentialGai
     # (negative radii are rejected by the kernel, ValueError "obstacle_radii must be non-negative")
     # The characteristic functions f_swarm ... f_ve and force_along of one vehicle, compiled
     # (study.vehicle.kernels): the same numbers as the array functions (tests/test_fast_paths.py).
-    rows = kernels.vehicle_force_rows(ds, dn, de, do, radii, g.R, g.k_s, g.k_p, g.d_c,
-                                      g.k_c, g.ws_max, g.k_ws, g.ws_min, g.k_ra, g.d_o, g.k_o, d_min)
+    rows = kernels.vehicle_force_rows(ds, dn, de, do, radii, g.kernel_array(), d_min)
     if object_environment is None:
         obj_env = None
     else:
