@@ -219,41 +219,27 @@ class VehicleAgent:
         k = self.k
         prop, tracker, pid, alloc, arm = (self._prop, self._tracker, self._vehicle_ctrl.attitude_pid, self._alloc,
                                           self._arm_ctrl)
-        has_x = prop.x is not None and prop.t is not None
-        dt_pred = float(t - prop.t) if has_x else 0.0
+        dt_pred = prop._interval(t)                 # starts the propagator's clock before its first fix
+        has_x = prop.x is not None
         gd = self._desired_position(t)
-        has_r_lp, has_prev = pid._r_lp is not None, pid._prev is not None
         gyro = np.asarray(r.gyro, float)
         q_meas = np.asarray(r.q, float)
         q_ref = q_meas.copy() if arm.q_ref is None else arm.q_ref
         c = k.control
-        (x, P, position, tracker.tracks, d_obs_est, rows, wrench, rpy, pid.p_term, pid.i_term, pid.d_term, pid.integral,
+        (x, P, position, tracker.tracks, d_obs_est, rows, wrench, rpy, p_term, i_term, d_term, integral,
          r_lp, S, achieved, feasible, finite, arm.q_ref, _, arm.error, arm.w) = kernels.agent_commands(
             has_x, prop.x if has_x else _NO_X, prop.P if has_x else _NO_P, dt_pred, accel_world,
             float(prop.accel_sigma), float(prop.z), gd is not None, _ZERO3 if gd is None else gd, nb_rows, d_ee,
             np.asarray(r.echo_returns, float), np.asarray(r.echo_ages, float), R_wv, tracker.tracks, tracker.gate,
             self._zero_radii, _FAR, k.gains.kernel_array(), D_MIN, self._feedforward, gyro, self._rpy_setpoint,
-            not self._saturated, pid.kp, pid.ki, pid.kd, pid._lp_weight, pid._lp_gain, pid._zmax, pid.dt, pid.wrap,
-            pid._prefilter, pid.integral, pid._r_lp if has_r_lp else gyro, has_r_lp,
-            pid._prev if has_prev else gyro, has_prev, alloc.H_pinv, alloc.H, alloc.max_thrust,
+            not self._saturated, *pid._kernel_state(gyro), alloc.H_pinv, alloc.H, alloc.max_thrust,
             q_ref, self._T_des, *self._dh, c.clik_gain, c.clik_damping, c.clik_k0, c.joint_rate_limit, c.dt)
-        if has_x:                               # PositionPropagator.predict's bookkeeping
-            prop.x, prop.P = x, P
-            if dt_pred > 0:
-                prop.t = t
-        else:
-            prop.t = t
-        if pid._prefilter:                      # PID.step's
-            pid._r_lp = r_lp
-        pid._prev = rpy
+        # each object keeps its results as its own method would
+        if has_x and dt_pred > 0:
+            prop._take(t, x, P)
+        pid._take(p_term, i_term, d_term, integral, r_lp, rpy)
         self._vehicle_ctrl.mode = "transport"
-        if not finite:                          # ThrusterAllocator.allocate's
-            raise ValueError(f"ThrusterAllocator.allocate: non-finite demand {wrench}")
-        if feasible:
-            alloc.force_scale = alloc.torque_scale = 1.0
-            alloc.saturated = False
-        else:                                   # saturated: the allocator's own programme
-            S, achieved = alloc.allocate(wrench)
+        S, achieved = alloc._finish(wrench, S, achieved, feasible, finite)     # saturated: its own programme
         self._saturated = bool(alloc.saturated)
         forces = PotentialForces._from_rows(rows, None)
         return AgentOutput(thrust=S, q_ref=arm.q_ref.copy(), wrench=achieved, saturated=self._saturated, forces=forces,

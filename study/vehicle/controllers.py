@@ -270,16 +270,27 @@ class PID:
         """
         n = self.n
         y, r = _axes(measurement, n), _axes(setpoint, n)
-        has_rate, has_r_lp, has_prev = rate is not None, self._r_lp is not None, self._prev is not None
-        self.p_term, self.i_term, self.d_term, self.integral, r_lp = kernels.pid_step(
-            self.kp, self.ki, self.kd, self._lp_weight, self._lp_gain, self._zmax, self.dt, self.wrap,
-            self._prefilter, self.integral, self._r_lp if has_r_lp else y, has_r_lp,
-            self._prev if has_prev else y, has_prev, r, y, _axes(rate, n) if has_rate else y, has_rate,
+        has_rate = rate is not None
+        p, i, d, integral, r_lp = kernels.pid_step(
+            *self._kernel_state(y), r, y, _axes(rate, n) if has_rate else y, has_rate,
             np.zeros(n) if setpoint_rate is None else _axes(setpoint_rate, n), bool(integrate))
+        self._take(p, i, d, integral, r_lp, y.copy())
+        return self.p_term + self.i_term + self.d_term
+
+    def _kernel_state(self, placeholder) -> tuple:
+        """Gains and state in the order of :func:`study.vehicle.kernels.pid_step` (up to ``has_prev``);
+        ``placeholder`` stands for a state that is None (with its flag False)."""
+        has_r_lp, has_prev = self._r_lp is not None, self._prev is not None
+        return (self.kp, self.ki, self.kd, self._lp_weight, self._lp_gain, self._zmax, self.dt, self.wrap,
+                self._prefilter, self.integral, self._r_lp if has_r_lp else placeholder, has_r_lp,
+                self._prev if has_prev else placeholder, has_prev)
+
+    def _take(self, p_term, i_term, d_term, integral, r_lp, measurement) -> None:
+        """Keep a compiled period's results as :meth:`step` would (``measurement``: the new previous value)."""
+        self.p_term, self.i_term, self.d_term, self.integral = p_term, i_term, d_term, integral
         if self._prefilter:
             self._r_lp = r_lp
-        self._prev = y.copy()
-        return self.p_term + self.i_term + self.d_term
+        self._prev = measurement
 
     def _step_python(self, setpoint, measurement, rate=None, setpoint_rate=None,
                     integrate: bool = True) -> np.ndarray:
@@ -424,14 +435,9 @@ class VehicleController:
         # roll-pitch-yaw of R, the attitude PID on the gyro rates (PID.step) and [R^T F; W^-T (P + I) + D],
         # in one compiled call; the PID keeps its state as if its step had run
         pid = self.attitude_pid
-        has_r_lp, has_prev = pid._r_lp is not None, pid._prev is not None
-        wrench, rpy, pid.p_term, pid.i_term, pid.d_term, pid.integral, r_lp = kernels.attitude_wrench(
-            R, f_world, omega, _axes(rpy_setpoint, 3), bool(integrate), pid.kp, pid.ki, pid.kd, pid._lp_weight,
-            pid._lp_gain, pid._zmax, pid.dt, pid.wrap, pid._prefilter, pid.integral,
-            pid._r_lp if has_r_lp else omega, has_r_lp, pid._prev if has_prev else omega, has_prev)
-        if pid._prefilter:
-            pid._r_lp = r_lp
-        pid._prev = rpy
+        wrench, rpy, *out = kernels.attitude_wrench(R, f_world, omega, _axes(rpy_setpoint, 3), bool(integrate),
+                                                    *pid._kernel_state(omega))
+        pid._take(*out, rpy)
         if wrench_ff is not None:
             wrench = wrench + np.asarray(wrench_ff, dtype=float).reshape(6)
         return wrench
@@ -564,12 +570,16 @@ class ThrusterAllocator:
             The wrench they produce, ``H S``.
         """
         tau = np.asarray(tau, dtype=float).reshape(6)
-        S, wrench, feasible, finite = kernels.allocate_direct(self.H_pinv, self.H, tau, self.max_thrust, 1e-12)
+        return self._finish(tau, *kernels.allocate_direct(self.H_pinv, self.H, tau, self.max_thrust, 1e-12))
+
+    def _finish(self, tau, S, wrench, feasible: bool, finite: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The allocation from the direct case ``S = H^+ tau`` (:func:`study.vehicle.kernels.allocate_direct`):
+        kept when within the bounds (case 1, the check of ``_feasible``), else cases 2-3 of the class notes."""
         if not finite:
             raise ValueError(f"ThrusterAllocator.allocate: non-finite demand {tau}")
         self.force_scale = self.torque_scale = 1.0
         self.saturated = False
-        if feasible:                          # case 1 (the check of _feasible, compiled)
+        if feasible:
             return S, wrench
         force = np.concatenate([tau[:3], np.zeros(3)])
         moment = np.concatenate([np.zeros(3), tau[3:]])
@@ -687,8 +697,7 @@ class ArmController:
         if max_lead is not None and not max_lead > 0:
             raise ValueError("ArmController: max_lead must be > 0")
         self.dh = dh
-        self._dh_arrays = (np.array(dh.a, dtype=float), np.array(dh.d, dtype=float), np.cos(dh.alpha),
-                           np.sin(dh.alpha), np.array(dh.theta_offset, dtype=float))
+        self._dh_arrays = kernels.dh_arrays(dh)
         self.params = params
         self.nullspace = nullspace
         self.max_lead = max_lead

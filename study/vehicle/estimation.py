@@ -133,16 +133,23 @@ class PositionPropagator:
 
     def predict(self, t: float, accel_xy=None) -> None:
         """Propagate to time ``t`` with the world horizontal acceleration ``accel_xy`` (held since the last call)."""
+        dt = self._interval(t)
+        if dt > 0:
+            use = accel_xy is not None
+            self._take(t, *kernels.kf_predict(self.x, self.P, dt, float(self.accel_sigma),
+                                              np.asarray(accel_xy, float) if use else _NO_ACCEL, use))
+
+    def _interval(self, t: float) -> float:
+        """Time to predict over, up to ``t``; 0 (nothing to do) before the first fix, where the clock is
+        started, and for a ``t`` not after the last."""
         if self.x is None or self.t is None:
             self.t = t
-            return
-        dt = t - self.t
-        if dt <= 0:
-            return
-        use = accel_xy is not None
-        self.x, self.P = kernels.kf_predict(self.x, self.P, float(dt), float(self.accel_sigma),
-                                            np.asarray(accel_xy, float) if use else _NO_ACCEL, use)
-        self.t = t
+            return 0.0
+        return float(t - self.t)
+
+    def _take(self, t: float, x: np.ndarray, P: np.ndarray) -> None:
+        """Keep a prediction to ``t`` (from :func:`study.vehicle.kernels.kf_predict`)."""
+        self.x, self.P, self.t = x, P, t
 
     def _predict_python(self, t: float, accel_xy=None) -> None:
         """:meth:`predict` in numpy: the reference of its compiled kernel (tests/test_kernels.py)."""
