@@ -184,8 +184,7 @@ def test_sensor_kernels_match_the_array_formulas(params, rng):
     imu = Imu(s, np.random.default_rng(1), 0.1, 9.81)
     R, a_w, w_b = _rotation(rng), rng.normal(size=3), rng.normal(size=3)
     noise = rng.standard_normal((3, 3))
-    acc, gyro, mag = wk.imu_sample(R, a_w, w_b, imu.g_E, imu.acc_bias, imu.gyro_bias, imu.sigma_acc,
-                                   imu.sigma_gyro, imu.sigma_mag, imu._H_N, imu._W, imu._H_d, noise)
+    acc, gyro, mag = wk.imu_sample(R, a_w, w_b, *imu._kernel_constants, noise)
     np.testing.assert_allclose(acc, R.T @ (a_w - imu.g_E) + imu.acc_bias + imu.sigma_acc * noise[0], rtol=RTOL)
     np.testing.assert_allclose(gyro, w_b + imu.gyro_bias + imu.sigma_gyro * noise[1], rtol=RTOL)
     np.testing.assert_allclose(mag, s.W @ (R.T @ s.H_N) + s.H_d + imu.sigma_mag * noise[2], rtol=RTOL)

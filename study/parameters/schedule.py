@@ -254,16 +254,13 @@ class Schedule:
         """
         out = []
         F = self.frame
-        m_lo = 0 if t_prev is None else max(0, math.floor(t_prev / F + _EVENT_EPS) - 1)
-        m_hi = math.floor(t / F + _EVENT_EPS)
-        hi = t + _EVENT_EPS * max(1.0, abs(t))
-        lo = -math.inf if t_prev is None else t_prev + _EVENT_EPS * max(1.0, abs(t_prev))
+        frames, lo, hi = self._window(t_prev, t)
         slots = self.__dict__.get("_slot_rows")
         if slots is None:                 # per slot: start, Event fields, whether it needs a USBL frame
             slots = [(sl.start, sl.kind, sl.src, sl.dst, sl.kind in ("usbl_ping", "usbl_reply")) for sl in self.slots]
             self._slot_rows = slots
         usbl_frames = self.__dict__.setdefault("_usbl_frames", {})
-        for m in range(m_lo, m_hi + 1):
+        for m in frames:
             usbl = usbl_frames.get(m)
             if usbl is None:
                 usbl = usbl_frames[m] = self._usbl_frame(m)
@@ -286,16 +283,18 @@ class Schedule:
                 raise ValueError(f"count_due: {kind!r} slots depend on the USBL frames; use due_timed")
             starts[key] = [sl.start for sl in self.slots if sl.kind == kind and sl.src == src]
         F = self.frame
+        frames, lo, hi = self._window(t_prev, t)
+        return sum(1 for start in starts[key] for m in frames if lo < m * F + start <= hi)
+
+    def _window(self, t_prev: float | None, t: float) -> tuple[range, float, float]:
+        """Frames that may hold events in ``(t_prev, t]`` and the two bounds an event time is compared with
+        (each widened by the event tolerance)."""
+        F = self.frame
         m_lo = 0 if t_prev is None else max(0, math.floor(t_prev / F + _EVENT_EPS) - 1)
         m_hi = math.floor(t / F + _EVENT_EPS)
         hi = t + _EVENT_EPS * max(1.0, abs(t))
         lo = -math.inf if t_prev is None else t_prev + _EVENT_EPS * max(1.0, abs(t_prev))
-        count = 0
-        for start in starts[key]:
-            for m in range(m_lo, m_hi + 1):
-                if lo < m * F + start <= hi:
-                    count += 1
-        return count
+        return range(m_lo, m_hi + 1), lo, hi
 
     def due(self, t_prev: float | None, t: float) -> list[tuple[str, int]]:
         """``(kind, src)`` of the events in ``(t_prev, t]``, as :meth:`due_timed`."""

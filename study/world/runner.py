@@ -134,7 +134,7 @@ def _row(world: World, t: float, truth: dict) -> dict:
     row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
     grasp = world.model.grasp_load_norms().tolist()       # force and torque of each weld
     scanning = bool(getattr(world, "scanning", False))
-    positions = np.array([T[:3, 3] for T in poses])
+    positions = truth["positions"]
     centres, radii, max_range = world.obstacle_centres, world.obstacle_radii, world.sensor_params.echo_max_range
     for i, out in enumerate(world.outputs):
         f = out.forces

@@ -323,7 +323,9 @@ class Imu:
         self.sigma_acc = per_sample_sigma(params.acc_noise_density, self.dt)
         self.sigma_gyro = per_sample_sigma(params.gyro_noise_density, self.dt)
         self.sigma_mag = float(params.mag_noise_sigma)
-        self._H_N, self._W, self._H_d = (np.array(x, dtype=float) for x in (params.H_N, params.W, params.H_d))
+        #: the unit's constants in the order of study.world.kernels.imu_sample (after the true state)
+        self._kernel_constants = (self.g_E, self.acc_bias, self.gyro_bias, self.sigma_acc, self.sigma_gyro,
+                                  self.sigma_mag, *(np.array(x, dtype=float) for x in (params.H_N, params.W, params.H_d)))
 
     def measure(self, R_wb, accel_world, omega_body):
         """One IMU sample (eq. 39-41).
@@ -353,8 +355,7 @@ class Imu:
         if R.shape == (3, 3) and a_w.shape == (3,) and w_b.shape == (3,):
             # one vehicle: the same draws (3, 3) and the compiled kernel of the lines below
             n = self.rng.standard_normal((3, 3))
-            return kernels.imu_sample(R, a_w, w_b, self.g_E, self.acc_bias, self.gyro_bias, self.sigma_acc,
-                                      self.sigma_gyro, self.sigma_mag, self._H_N, self._W, self._H_d, n)
+            return kernels.imu_sample(R, a_w, w_b, *self._kernel_constants, n)
         shape = np.broadcast_shapes(R.shape[:-1], a_w.shape, w_b.shape)
         n = self.rng.standard_normal((3,) + shape)
         acc = _transpose_apply(R, a_w - self.g_E) + self.acc_bias + self.sigma_acc * n[0]
@@ -688,6 +689,11 @@ class ScanningSonar:
             return math.nan
         return best
 
+    def _beam(self) -> tuple:
+        """Half beam width, range limits and range noise, in the order of ``study.world.kernels.sonar_sweep``."""
+        par = self.params
+        return 0.5 * par.echo_beam_width_rad, par.echo_min_range, par.echo_max_range, par.echo_sigma
+
     def _advance(self, t: float):
         """Turn the head to ``t``: the sectors passed in ``(t_prev, t]`` (sector 0 at the start) and this
         period's draws of the range noise, one per sector."""
@@ -726,11 +732,9 @@ class ScanningSonar:
         r = np.asarray(radii, float).reshape(-1)
         t = float(t)
         sectors, noise = self._advance(t)
-        par = self.params
         # every swept sector pinged (``_ping``) and its held return updated, in the compiled kernel
-        kernels.sonar_sweep(sectors, self.angles, p, np.ascontiguousarray(R), c, r,
-                            0.5 * par.echo_beam_width_rad, par.echo_min_range, par.echo_max_range,
-                            par.echo_sigma, noise, t, self.returns, self.stamps)
+        kernels.sonar_sweep(sectors, self.angles, p, np.ascontiguousarray(R), c, r, *self._beam(), noise, t,
+                            self.returns, self.stamps)
         return self.returns.copy(), t - self.stamps
 
 

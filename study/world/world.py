@@ -209,11 +209,10 @@ class World:
         sectors, echo_noise = sonar._advance(t)
         sp = self.sensor_params
         return kernels.vehicle_sensors(
-            T[:3, :3], T[:3, 3], truth["acc"][i], truth["omega"][i], imu.g_E, imu.acc_bias, imu.gyro_bias,
-            imu.sigma_acc, imu.sigma_gyro, imu.sigma_mag, imu._H_N, imu._W, imu._H_d, imu_noise, sp.p_atm, rho_g,
-            ps.bias, sp.pressure_noise_sigma, p_noise, truth["q"][i], float(sp.encoder_resolution), sectors,
-            sonar.angles, self.obstacle_centres, self.obstacle_radii, 0.5 * sp.echo_beam_width_rad,
-            sp.echo_min_range, sp.echo_max_range, sp.echo_sigma, echo_noise, float(t), sonar.returns, sonar.stamps)
+            T[:3, :3], T[:3, 3], truth["acc"][i], truth["omega"][i], *imu._kernel_constants, imu_noise, sp.p_atm,
+            rho_g, ps.bias, sp.pressure_noise_sigma, p_noise, truth["q"][i], float(sp.encoder_resolution), sectors,
+            sonar.angles, self.obstacle_centres, self.obstacle_radii, *sonar._beam(), echo_noise, float(t),
+            sonar.returns, sonar.stamps)
 
     def rosv_estimate(self):
         """The surface vehicle's filtered GPS position and velocity (world frame)."""
