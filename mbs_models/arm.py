@@ -35,6 +35,7 @@ import math
 
 import numpy as np
 from scipy.optimize import minimize
+from mbs_models.rotations import log_so3
 
 __all__ = [
     "N_JOINTS",
@@ -165,40 +166,9 @@ def _rot_z(psi: float) -> np.ndarray:
 
 
 def _log_so3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector (axis times angle, angle in [0, pi]) of a rotation matrix.
-
-    Shepperd's quaternion extraction (largest of trace and diagonal, stable at every angle) and
-    the quaternion's rotation vector, in plain floats: the same steps as
-    ``scipy.spatial.transform.Rotation.from_matrix(R).as_rotvec()`` (equal to round-off,
-    checked in tests/test_arm.py) at a fraction of its per-call overhead on one 3x3 matrix.
-    """
-    m = R.tolist() if isinstance(R, np.ndarray) else [list(r) for r in R]
-    tr = m[0][0] + m[1][1] + m[2][2]
-    dec = (m[0][0], m[1][1], m[2][2], tr)
-    c = max(range(4), key=dec.__getitem__)
-    q = [0.0, 0.0, 0.0, 0.0]
-    if c != 3:
-        i, j, k = c, (c + 1) % 3, (c + 2) % 3
-        q[i] = 1.0 - tr + 2.0 * m[i][i]
-        q[j] = m[j][i] + m[i][j]
-        q[k] = m[k][i] + m[i][k]
-        q[3] = m[k][j] - m[j][k]
-    else:
-        q[0] = m[2][1] - m[1][2]
-        q[1] = m[0][2] - m[2][0]
-        q[2] = m[1][0] - m[0][1]
-        q[3] = 1.0 + tr
-    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if q[3] < 0:
-        nq = -nq
-    x, y, z, w = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
-    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
-    if angle <= 1e-3:
-        a2 = angle * angle
-        scale = 2.0 + a2 / 12.0 + 7.0 * a2 * a2 / 2880.0
-    else:
-        scale = angle / math.sin(angle / 2.0)
-    return np.array([scale * x, scale * y, scale * z])
+    """Rotation vector (axis times angle, angle in [0, pi]) of a rotation matrix
+    (:func:`mbs_models.rotations.log_so3`, Shepperd's quaternion extraction, compiled)."""
+    return log_so3(np.ascontiguousarray(R, dtype=float))
 
 
 def _inv_left_jacobian_so3(phi: np.ndarray) -> np.ndarray:

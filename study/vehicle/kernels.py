@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from mbs_models.rotations import rotation_of_euler_parameters
+from mbs_models.rotations import log_so3, rotation_of_euler_parameters
 
 #: Number of joints of the arm (Table 6).
 _NJ = 7
@@ -67,43 +67,6 @@ def _jacobian(T):
         J[2, i] = z[0] * r1 - z[1] * r0
         J[3, i], J[4, i], J[5, i] = z[0], z[1], z[2]
     return J
-
-
-@njit(cache=True)
-def log_so3(R):
-    """Rotation vector of ``R`` (as :func:`mbs_models.arm._log_so3`: Shepperd's quaternion)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    c = 3
-    best = tr
-    for k in range(3):
-        if R[k, k] > best:
-            best = R[k, k]
-            c = k
-    q = np.zeros(4)
-    if c != 3:
-        i, j, k = c, (c + 1) % 3, (c + 2) % 3
-        q[i] = 1.0 - tr + 2.0 * R[i, i]
-        q[j] = R[j, i] + R[i, j]
-        q[k] = R[k, i] + R[i, k]
-        q[3] = R[k, j] - R[j, k]
-    else:
-        q[0] = R[2, 1] - R[1, 2]
-        q[1] = R[0, 2] - R[2, 0]
-        q[2] = R[1, 0] - R[0, 1]
-        q[3] = 1.0 + tr
-    nq = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    if q[3] < 0:
-        nq = -nq
-    x, y, z, w = q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
-    angle = 2.0 * math.atan2(math.sqrt(x * x + y * y + z * z), w)
-    if angle <= 1e-3:
-        a2 = angle * angle
-        scale = 2.0 + a2 / 12.0 + 7.0 * a2 * a2 / 2880.0
-    else:
-        scale = angle / math.sin(angle / 2.0)
-    out = np.empty(3)
-    out[0], out[1], out[2] = scale * x, scale * y, scale * z
-    return out
 
 
 @njit(cache=True)
