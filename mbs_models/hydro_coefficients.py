@@ -1,4 +1,4 @@
-"""Hydrodynamic coefficients derived from body geometry, and the Fossen-form fluid terms.
+"""Hydrodynamic coefficients derived from body geometry for the Fossen-form fluid terms.
 
 The paper (Conti et al., RAS 2015, sec. 3.1, eq. 26-27 and 30-31) applies to every rigid body
 of the I-AUV system (hull, arm links, object) the hydrodynamic load of Fossen's model written
@@ -10,7 +10,8 @@ with a diagonal added mass ``M_A``, its Coriolis-centripetal matrix ``C_A`` and 
 damping ``D(nu_r) = D_lin + D_quad |nu_r|``. The paper takes the coefficients from CFD look-up
 tables that are not published; this module estimates them from the body geometry with textbook
 and offshore-practice formulas, and lets chosen entries be replaced afterwards
-(:meth:`HydroCoefficients.with_overrides`).
+(:meth:`HydroCoefficients.with_overrides`). The loads themselves are applied in one place, the
+compiled :func:`mbs_models.kernels.hydro_terms`.
 
 Conventions
 -----------
@@ -52,8 +53,6 @@ __all__ = [
     "cylinder_transverse_coefficient",
     "ellipsoid_added_mass",
     "stack_coefficients",
-    "coriolis_added_mass",
-    "damping_force",
     "frame_members",
     "frame_mass_volume",
     "frame_wall_sensitivity",
@@ -614,92 +613,6 @@ def cylinder_coefficients(length, diameter, rho, cd_cross, cd_axial, mass, linea
     rigid = np.array([mass, mass, mass, i_t, i_t, 0.5 * mass * r * r])
     linear = (rigid + added) / tau
     return HydroCoefficients(added, linear, quadratic)
-
-
-# ---------------------------------------------------------------------------------------------
-# Force model (vectorised over bodies)
-# ---------------------------------------------------------------------------------------------
-
-def _check_six(x, name, fn):
-    a = np.asarray(x, dtype=float)
-    if a.ndim == 0 or a.shape[-1] != 6:
-        raise ValueError(f"{fn}: argument '{name}' must have shape (..., 6), got {a.shape}")
-    return a
-
-
-def _cross_into(out, u, w, sign):
-    """out += sign * (u x w) over the last axis (arrays (..., 3)); avoids np.cross overhead."""
-    out[..., 0] += sign * (u[..., 1] * w[..., 2] - u[..., 2] * w[..., 1])
-    out[..., 1] += sign * (u[..., 2] * w[..., 0] - u[..., 0] * w[..., 2])
-    out[..., 2] += sign * (u[..., 0] * w[..., 1] - u[..., 1] * w[..., 0])
-
-
-def coriolis_added_mass(added_mass_diag, nu_r):
-    """Generalized force -C_A(nu_r) nu_r of a diagonal added mass, for N bodies at once.
-
-    [Fossen] eq. 6.43-6.44: for M_A = diag(A11, A22) (3x3 blocks),
-
-        C_A(nu) = [[ 0,           -S(A11 v)  ],
-                   [ -S(A11 v),   -S(A22 w)  ]],      S(a) x = a x x,
-
-    with v, w the linear and angular parts of nu. Hence, with a = A11 v and b = A22 w,
-
-        -C_A(nu_r) nu_r = [ -(w x a) ;  -(v x a) - (w x b) ].
-
-    The moment -(v x a) is the Munk moment: on a prolate body at an angle of attack it turns the
-    body further away from the flow (destabilising). C_A is skew-symmetric, so the term does no
-    work: nu_r . (C_A nu_r) = 0.
-
-    Parameters
-    ----------
-    added_mass_diag : array_like, shape (N,6) or (6,)
-        Diagonals of M_A [kg, kg m^2].
-    nu_r : array_like, shape (N,6) or (6,)
-        Body-frame twist relative to the water, [u, v, w, p, q, r] [m/s, rad/s].
-
-    Returns
-    -------
-    ndarray, shape broadcast of the inputs
-        [force (3), moment (3)] in the body frame [N, N m]; a new, writeable array.
-    """
-    fn = "coriolis_added_mass"
-    m = _check_six(added_mass_diag, "added_mass_diag", fn)
-    nu = _check_six(nu_r, "nu_r", fn)
-    v, w = nu[..., :3], nu[..., 3:]
-    a = m[..., :3] * v
-    b = m[..., 3:] * w
-    out = np.zeros(np.broadcast_shapes(m.shape, nu.shape))
-    _cross_into(out[..., :3], w, a, -1.0)
-    _cross_into(out[..., 3:], v, a, -1.0)
-    _cross_into(out[..., 3:], w, b, -1.0)
-    return out
-
-
-def damping_force(linear, quadratic, nu_r):
-    """Damping force -(D_lin + D_quad |nu_r|) nu_r of diagonal damping, for N bodies at once.
-
-    [Fossen] sec. 6.4: linear plus quadratic (drag) damping, each entry acting on its own
-    velocity component (paper eq. 27 and 31, last term).
-
-    Parameters
-    ----------
-    linear : array_like, shape (N,6) or (6,)
-        Diagonals of D_lin [N s/m, N m s/rad].
-    quadratic : array_like, shape (N,6) or (6,)
-        Diagonals of D_quad [N s^2/m^2, N m s^2/rad^2].
-    nu_r : array_like, shape (N,6) or (6,)
-        Body-frame twist relative to the water [m/s, rad/s].
-
-    Returns
-    -------
-    ndarray, shape broadcast of the inputs
-        [force (3), moment (3)] in the body frame [N, N m].
-    """
-    fn = "damping_force"
-    d1 = _check_six(linear, "linear", fn)
-    d2 = _check_six(quadratic, "quadratic", fn)
-    nu = _check_six(nu_r, "nu_r", fn)
-    return -(d1 + d2 * np.abs(nu)) * nu
 
 
 # ---------------------------------------------------------------------------------------------

@@ -73,16 +73,6 @@ import exudyn as exu
 from exudyn.itemInterface import ObjectGenericODE2, VObjectGenericODE2
 
 from mbs_models import kernels
-from mbs_models.hydro_coefficients import coriolis_added_mass
-
-
-def _cross(u: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (N,3) arrays (cheaper than np.cross for small N)."""
-    return u[:, _I1] * w[:, _I2] - u[:, _I2] * w[:, _I1]
-
-
-_I1 = np.array([1, 2, 0])
-_I2 = np.array([2, 0, 1])
 
 
 def euler_parameters_to_rotation(ep: np.ndarray) -> np.ndarray:
@@ -246,32 +236,11 @@ class HydroLoads:
 
     def generalized_terms(self, q: np.ndarray, q_t: np.ndarray):
         """Per-body mass (N,7,7), damping (N,7,7) and force (N,7) blocks at this state (compiled:
-        :func:`mbs_models.kernels.hydro_terms`, the same terms as :meth:`_generalized_terms_arrays`)."""
+        :func:`mbs_models.kernels.hydro_terms`; checked against Fossen's body-frame equations in
+        ``tests/test_fluid_loads.py``)."""
         return kernels.hydro_terms(q[self._ltg], q_t[self._ltg], _EP_TO_A, _EP_TO_G, self._minus_skew_r,
                                    self.current, self.added_mass, self.linear_damping, self.quadratic_damping,
                                    self.centre_offsets)
-
-    def _generalized_terms_arrays(self, q: np.ndarray, q_t: np.ndarray):
-        """:meth:`generalized_terms` in batched numpy operations (the reference of its kernel)."""
-        s = self.state(q, q_t)
-        nu_r = s.nu_r
-        n = nu_r.shape[0]
-        ma = self.added_mass
-        v_r, omega = nu_r[:, :3], nu_r[:, 3:]
-        v_r_ref = v_r - _cross(omega, self.centre_offsets)     # relative velocity of the node
-        a = ma[:, :3] * v_r
-        b = ma[:, 3:] * omega
-        # one batched cross product: omega x v_r_ref, omega x a, v_r x a, omega x b
-        c = _cross(np.concatenate([omega, omega, v_r, omega]),
-                   np.concatenate([v_r_ref, a, a, b])).reshape(4, n, 3)
-        d = self.linear_damping + self.quadratic_damping * np.abs(nu_r)
-        f = d * (s.nu - nu_r)                                    # D nu_c
-        f[:, :3] += ma[:, :3] * c[0] - c[1]                      # M_A11 (omega x v_r) - C_A part
-        f[:, 3:] -= c[2] + c[3]                                  # Munk and rotational C_A part
-        LT = np.transpose(s.L, (0, 2, 1))
-        MD = LT[None] @ (np.stack([ma, d])[:, :, :, None] * s.L[None])
-        Q = (LT @ f[:, :, None])[:, :, 0]
-        return MD[0], MD[1], Q
 
     def update(self, mbs, step: float = 0.0):
         """Refresh mass, damping and force of the generic object (once per solver step).

@@ -6,10 +6,8 @@ from scipy.integrate import quad
 from mbs_models.hydro_coefficients import (
     HydroCoefficients,
     box_coefficients,
-    coriolis_added_mass,
     cylinder_coefficients,
     cylinder_transverse_coefficient,
-    damping_force,
     ellipsoid_added_mass,
     stack_coefficients,
 )
@@ -233,79 +231,13 @@ def test_coefficients_are_read_only():
         HydroCoefficients(-np.ones(6), np.zeros(6), np.zeros(6))
 
 
-# --------------------------------------------------------------------------- force model
+# --------------------------------------------------------------------------- stacking
 
-def _skew(a):
-    return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-
-
-def _fossen_ca_matrix(m, nu):
-    """C_A(nu) for diagonal M_A, Fossen (2011) eq. 6.43-6.44, built explicitly."""
-    a, b = m[:3] * nu[:3], m[3:] * nu[3:]
-    C = np.zeros((6, 6))
-    C[:3, 3:] = -_skew(a)
-    C[3:, :3] = -_skew(a)
-    C[3:, 3:] = -_skew(b)
-    return C
-
-
-def test_coriolis_added_mass_matches_matrix_form_and_loop():
-    rng = np.random.default_rng(1)
-    m = rng.uniform(0.1, 50.0, (33, 6))
-    nu = rng.normal(size=(33, 6))
-    f = coriolis_added_mass(m, nu)
-    assert f.shape == (33, 6)
-    loop = np.array([-_fossen_ca_matrix(m[i], nu[i]) @ nu[i] for i in range(33)])
-    np.testing.assert_allclose(f, loop, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(coriolis_added_mass(m[4], nu[4]), loop[4], rtol=1e-12)
-    for i in range(3):
-        C = _fossen_ca_matrix(m[i], nu[i])
-        np.testing.assert_allclose(C, -C.T, atol=1e-14, err_msg="C_A skew-symmetric")
-
-
-def test_coriolis_added_mass_does_no_work():
-    rng = np.random.default_rng(2)
-    m = rng.uniform(0.0, 100.0, (200, 6))
-    nu = rng.normal(scale=2.0, size=(200, 6))
-    f = coriolis_added_mass(m, nu)
-    power = np.einsum("ni,ni->n", f, nu)
-    scale = np.einsum("ni,ni->n", np.abs(f), np.abs(nu)) + 1e-30
-    assert np.max(np.abs(power) / scale) < 1e-12
-
-
-def test_munk_moment_is_destabilising():
-    # prolate body along x (small axial, large heave added mass) at a positive angle of attack
-    # (body nose up relative to the flow: w > 0 with z down): the pitch moment is nose-up,
-    # increasing the angle of attack, M = (Z_w - X_u) u w.
-    m = np.array([5.0, 40.0, 40.0, 0.1, 2.0, 2.0])
-    U, alpha = 1.5, 0.2
-    nu = np.array([U * np.cos(alpha), 0.0, U * np.sin(alpha), 0.0, 0.0, 0.0])
-    f = coriolis_added_mass(m, nu)
-    assert f[4] > 0
-    assert f[4] == pytest.approx((m[2] - m[0]) * nu[0] * nu[2], rel=1e-12)
-    np.testing.assert_allclose(f[[0, 1, 2, 3, 5]], 0.0, atol=1e-14)
-
-
-def test_damping_opposes_velocity_and_matches_loop():
-    rng = np.random.default_rng(3)
-    d1 = rng.uniform(0.0, 10.0, (33, 6))
-    d2 = rng.uniform(0.0, 100.0, (33, 6))
-    nu = rng.normal(size=(33, 6))
-    f = damping_force(d1, d2, nu)
-    assert np.all(f * nu <= 0)
-    loop = np.array([-(np.diag(d1[i]) + np.diag(d2[i] * np.abs(nu[i]))) @ nu[i]
-                     for i in range(33)])
-    np.testing.assert_allclose(f, loop, rtol=1e-12)
-    np.testing.assert_allclose(damping_force(d1[0], d2[0], -nu[0]), -f[0], rtol=1e-12)
-
-
-def test_stack_coefficients_feeds_the_force_functions():
+def test_stack_coefficients_stacks_each_body_in_order():
     bodies = [_box(0.8, 0.6, 0.4), _cyl(0.3), _cyl(0.2)]
     ma, dl, dq = stack_coefficients(bodies)
     assert ma.shape == dl.shape == dq.shape == (3, 6)
-    np.testing.assert_array_equal(ma[1], bodies[1].added_mass)
-    nu = np.ones((3, 6))
-    assert coriolis_added_mass(ma, nu).shape == (3, 6)
-    assert damping_force(dl, dq, nu).shape == (3, 6)
-    with pytest.raises(ValueError, match="nu_r"):
-        coriolis_added_mass(ma, np.ones((3, 5)))
+    for k, body in enumerate(bodies):
+        np.testing.assert_array_equal(ma[k], body.added_mass, err_msg=f"added mass of body {k}")
+        np.testing.assert_array_equal(dl[k], body.linear_damping, err_msg=f"linear damping of body {k}")
+        np.testing.assert_array_equal(dq[k], body.quadratic_damping, err_msg=f"quadratic damping of body {k}")

@@ -84,26 +84,6 @@ def test_swept_sectors_by_hand():
         np.testing.assert_array_equal(swept_sectors(False, k0, k1, n), ref, err_msg=f"sectors ({k0}, {k1}]")
 
 
-def test_fluid_kernel_matches_the_batched_array_terms(params):
-    """HydroLoads.generalized_terms (compiled, body by body) equals the batched numpy terms, with a current."""
-    from mbs_models import build_system
-    from mbs_models.hydrodynamics import HydroLoads
-    m = build_system(params, n_vehicles=4)
-    hydro = next(v for v in vars(m).values() if isinstance(v, HydroLoads))
-    hydro.current = np.array([0.3, -0.2, 0.05])
-    rng = np.random.default_rng(12)
-    sd = m.mbs.systemData
-    q = hydro._qref + np.asarray(sd.GetODE2Coordinates())
-    for case in range(5):
-        q_t = rng.normal(scale=0.3, size=q.shape)
-        got = hydro.generalized_terms(q, q_t)
-        ref = hydro._generalized_terms_arrays(q, q_t)
-        for name, g, r in zip(("mass", "damping", "force"), got, ref):
-            scale = max(1.0, np.abs(r).max())
-            np.testing.assert_allclose(g, r, rtol=1e-12, atol=1e-12 * scale, err_msg=f"fluid {name}, case {case}")
-    assert np.abs(ref[2]).max() > 1.0, "the current and the motion load the bodies: the comparison is not vacuous"
-
-
 def test_world_samples_the_sensors_as_their_own_measure_methods(params):
     """The world's one compiled call per vehicle gives the readings of Imu, PressureSensor, JointEncoders
     and ScanningSonar.measure, with the same draws from each sensor's generator."""
