@@ -116,26 +116,21 @@ def _as_distance(d) -> np.ndarray:
     return np.asarray(d, dtype=float)
 
 
-def _finish(out: np.ndarray, d: np.ndarray):
-    """Propagate NaN distances and return a scalar for a scalar input."""
-    out = np.where(np.isnan(d), np.nan, out)
+def _attractive_quadratic(d, bound: float, k: float):
+    """``-k (d - bound)^2`` for ``d >= bound``, 0 below (shape of eq. 4 and 11), element-wise through the
+    compiled :func:`_attract` the agents use, so the curves drawn are the forces applied."""
+    d = _as_distance(d)
+    out = np.vectorize(_attract, otypes=[float])(d, float(bound), float(k))
     return out[()] if out.ndim == 0 else out
 
 
-def _attractive_quadratic(d, bound: float, k: float):
-    """``-k (d - bound)^2`` for ``d >= bound``, 0 below (shape of eq. 4 and 11)."""
-    d = _as_distance(d)
-    excess = np.where(d >= bound, d - bound, 0.0)
-    return _finish(-k * excess**2 + 0.0, d)  # "+ 0.0" turns -0.0 into 0.0
-
-
 def _repulsive_inverse_square(d, bound: float, k: float, d_min: float):
-    """``k (1/d^2 - 1/bound^2)`` for ``d < bound``, 0 beyond (shape of eq. 6, 8, 13, 15)."""
+    """``k (1/d^2 - 1/bound^2)`` for ``d < bound``, 0 beyond (shape of eq. 6, 8, 13, 15), element-wise
+    through the compiled :func:`_repulse` the agents use."""
     d = _as_distance(d)
     d_min = _positive("d_min", d_min)
-    dc = np.maximum(np.where(np.isnan(d), bound, d), d_min)
-    out = np.where(dc < bound, k * (1.0 / dc**2 - 1.0 / bound**2), 0.0)
-    return _finish(out, d)
+    out = np.vectorize(_repulse, otypes=[float])(d, float(bound), float(k), float(d_min))
+    return out[()] if out.ndim == 0 else out
 
 
 def _rows(x, name: str) -> np.ndarray:
