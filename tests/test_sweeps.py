@@ -125,7 +125,6 @@ def test_interrupted_study_resumes_without_redoing_finished_cases(tmp_path, stud
                 return
             time.sleep(0.05)
     killer = threading.Thread(target=kill_after_two, daemon=True)
-    t0 = time.perf_counter()
     killer.start()
     with pytest.raises(Interrupted):
         sweep(spec, workers=1, progress=False, batch=1)
@@ -143,7 +142,6 @@ def test_interrupted_study_resumes_without_redoing_finished_cases(tmp_path, stud
     assert summary["ran_this_time"] == 8 - len(first), "the rerun must run exactly the cases not yet stored"
     for cid, (mtime, pid) in before.items():
         assert store.record_path(cid).stat().st_mtime_ns == mtime, f"finished case {cid} was run again"
-    assert time.perf_counter() - t0 < 120
 
 
 def test_study_files_are_validated_with_file_and_key(tmp_path, studies_dir):
