@@ -19,6 +19,7 @@ folder named ``*.partial-*`` is always marked incomplete.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import json
@@ -103,23 +104,25 @@ def follow_umask(path) -> Path:
     return path
 
 
-def write_bytes_atomic(path: Path, data: bytes, durable: bool = True) -> Path:
-    """Write one file that is never seen half-written.
-
-    The bytes go to a temporary sibling ``.NAME.tmp-<pid>``, are flushed to disk (unless ``durable`` is
-    false: a study's many case records skip the flush, which a crash of the machine, not of the job, would
-    need) and the sibling is renamed over ``path`` in one step (Ctrl-C deferred meanwhile); on any failure
-    the temporary file is removed and ``path`` keeps its previous contents.
-    """
+@contextlib.contextmanager
+def file_written_atomically(path, durable: bool = True, suffix: str = ""):
+    """Yield a temporary sibling path for a writer that needs a file name (a plotting library, a
+    video encoder); when the block ends normally the file is flushed to disk (unless ``durable`` is
+    false), given the ordinary file mode (:func:`follow_umask`) and renamed over ``path`` in one step
+    with Ctrl-C deferred. On any failure the temporary file is removed and ``path`` keeps its previous
+    contents. ``suffix`` keeps an extension a writer needs to pick its format (``.mp4``)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}{suffix}"
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            if durable:
-                fh.flush()
-                os.fsync(fh.fileno())
+        yield tmp
+        if durable:
+            fd = os.open(tmp, os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        follow_umask(tmp)
         with exits.critical():
             os.replace(tmp, path)
     except BaseException:
@@ -128,7 +131,50 @@ def write_bytes_atomic(path: Path, data: bytes, durable: bool = True) -> Path:
         except OSError:
             pass
         raise
-    return path
+
+
+@contextlib.contextmanager
+def folder_written_atomically(path):
+    """Yield an empty temporary sibling folder; when the block ends normally its files are flushed and
+    it takes the place of ``path`` in one step (an exchange where the file system allows it, else two
+    renames), the previous contents being removed afterwards. On any failure the temporary folder is
+    removed and ``path`` is untouched. For a folder of derived files (a replay's still frames) that
+    needs no ``summary.json`` of its own; a job's results folders use :class:`AtomicOutputs`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.parent / f".{path.name}.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir()
+    previous = None
+    try:
+        yield tmp
+        _fsync_tree(tmp)
+        follow_umask(tmp)
+        with exits.critical():
+            if path.exists():
+                if _exchange(tmp, path):
+                    previous = tmp
+                else:
+                    previous = path.parent / f".{path.name}.old-{os.getpid()}"
+                    os.rename(path, previous)
+                    os.rename(tmp, path)
+            else:
+                os.rename(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if previous is not None:
+        shutil.rmtree(previous, ignore_errors=True)
+
+
+def write_bytes_atomic(path: Path, data: bytes, durable: bool = True) -> Path:
+    """Write one file that is never seen half-written (:func:`file_written_atomically`); a study's many
+    case records pass ``durable=False`` and skip the flush, which a crash of the machine, not of the
+    job, would need."""
+    with file_written_atomically(path, durable) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+    return Path(path)
 
 
 def write_json_atomic(path: Path, data, indent: int | None = 2, durable: bool = True) -> Path:

@@ -92,3 +92,31 @@ def test_follow_umask_opens_a_private_temporary_file_and_folder(tmp_path, umask)
     outputs.follow_umask(folder)
     assert stat.S_IMODE(os.stat(name).st_mode) == 0o666 & ~umask
     assert stat.S_IMODE(os.stat(folder).st_mode) == 0o777 & ~umask
+
+
+def test_a_file_or_folder_written_atomically_replaces_whole_or_not_at_all(tmp_path, umask):
+    root = tmp_path / "run"                     # pytest's own tmp_path is private (0700)
+    root.mkdir()
+    target, frames = root / "replay.html", root / "replay"
+    target.write_text("old page")
+    frames.mkdir()
+    (frames / "old.png").write_text("old frame")
+    with pytest.raises(RuntimeError):
+        with outputs.file_written_atomically(target) as tmp:
+            tmp.write_text("half a pa")
+            raise RuntimeError("the writer failed")
+    with pytest.raises(RuntimeError):
+        with outputs.folder_written_atomically(frames) as tmp:
+            (tmp / "new.png").write_text("new frame")
+            raise RuntimeError("the writer failed")
+    assert target.read_text() == "old page", "a failed write changed the file"
+    assert sorted(p.name for p in frames.iterdir()) == ["old.png"], "a failed write changed the folder"
+    with outputs.file_written_atomically(target, suffix=".html") as tmp:
+        assert tmp.name.endswith(".html"), tmp.name
+        tmp.write_text("new page")
+    with outputs.folder_written_atomically(frames) as tmp:
+        (tmp / "new.png").write_text("new frame")
+    assert target.read_text() == "new page"
+    assert sorted(p.name for p in frames.iterdir()) == ["new.png"], "the folder was not replaced whole"
+    assert sorted(p.name for p in root.iterdir()) == ["replay", "replay.html"], "temporary entries left"
+    assert not _wrong(root, umask), f"modes under umask {umask:04o}: {_wrong(root, umask)}"
