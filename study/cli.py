@@ -414,6 +414,25 @@ def main(argv=None) -> int:
         return exits.EXIT_INTERRUPTED
 
 
+def _stdout_closed() -> bool:
+    """True if the standard output is a pipe whose reader has gone (poll reports an error on its
+    write end); it is then pointed at /dev/null so that the interpreter's final flush does not raise
+    again. A broken pipe elsewhere (a cluster's socket) is a failure, not this."""
+    import select
+    try:
+        fd = sys.stdout.fileno()
+        poller = select.poll()
+        poller.register(fd, select.POLLOUT)
+        closed = any(ev & select.POLLERR for _fd, ev in poller.poll(0))
+    except (AttributeError, OSError, ValueError):
+        return False
+    if closed:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, fd)
+        os.close(devnull)
+    return closed
+
+
 def _dispatch(args) -> int:
     try:
         return args.func(args)
@@ -434,6 +453,11 @@ def _dispatch(args) -> int:
     except KeyboardInterrupt:
         print(f"\n{exits.interrupt_reason()}: stopped; earlier results untouched", file=sys.stderr)
         return exits.EXIT_INTERRUPTED
+    except BrokenPipeError as exc:
+        if _stdout_closed():                          # `iauv-coop scenarios | head -1`: the reader left
+            return exits.EXIT_BROKEN_PIPE
+        print(f"error: cannot write the outputs: {exc}; earlier results untouched", file=sys.stderr)
+        return exits.EXIT_FAILED
     except OSError as exc:                            # outputs could not be written (disk full, read-only, ...)
         print(f"error: cannot write the outputs: {exc}; earlier results untouched", file=sys.stderr)
         return exits.EXIT_FAILED

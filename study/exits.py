@@ -39,13 +39,15 @@ EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
+#: 128 + SIGPIPE: the reader of the standard output went away (``| head``), as a shell tool reports it
+EXIT_BROKEN_PIPE = 141
 
 #: One paragraph for ``--help`` epilogs and the README.
 EXIT_CODES_HELP = (
     "exit status: 0 completed; 1 run diverged or failed (time and cause on one line), or outputs "
     "could not be written; 2 bad input (file and row, TOML key or argument named); 130 interrupted "
     "by Ctrl-C or terminated by SIGTERM (earlier outputs untouched, the complete part kept in a folder "
-    "marked incomplete)")
+    "marked incomplete); 141 the reader of the standard output closed it early (e.g. piped to head)")
 
 
 class InputError(ValueError):

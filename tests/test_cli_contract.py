@@ -532,3 +532,27 @@ def test_a_network_profile_row_is_held_to_the_network_ranges(tmp_path, monkeypat
         profiles.load_profile("typo")
     assert "typo.csv" in str(info.value) and "header_bytes" in str(info.value) \
         and "plausible range [1, 1024]" in str(info.value), str(info.value)
+
+
+def test_a_listing_piped_to_head_ends_quietly_with_the_sigpipe_status(tmp_path):
+    """`iauv-coop scenarios | head -1`: the reader closes the pipe early; the listing ends with
+    128 + SIGPIPE and no error message, as a shell tool would. The read end is closed before the
+    listing is written, so the write always meets a closed pipe."""
+    env = dict(os.environ, IAUV_REPORTS_DIR=str(tmp_path / "reports"), PYTHONPATH=str(PROJ_ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "study", "scenarios"], cwd=PROJ_ROOT, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    code = proc.wait(timeout=120)
+    assert code == exits.EXIT_BROKEN_PIPE, f"exit {code}: {err}"
+    assert "Traceback" not in err and "error" not in err, err
+
+
+def test_a_broken_pipe_that_is_not_the_standard_output_is_a_failure(monkeypatch, capsys):
+    """A broken socket (a cluster's connection) is not a closed `| head`: exit 1 with its cause."""
+    def broken(_args):
+        raise BrokenPipeError(32, "Broken pipe")
+    parser_args = cli.build_parser().parse_args(["scenarios"])
+    monkeypatch.setattr(parser_args, "func", broken)
+    assert cli._dispatch(parser_args) == exits.EXIT_FAILED
+    assert "Broken pipe" in capsys.readouterr().err
