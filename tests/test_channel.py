@@ -22,7 +22,7 @@ pytestmark = pytest.mark.slow
 #: swarm force is quadratic in the distance beyond R; at 2 m beyond R (k_s = 10 N/m^2) its slope is
 #: 40 N/m, so 20 N is half a metre of G_d / position jump in one period. A discrete position fix
 #: (every 5 s) still moves the estimate by a few decimetres; the raw 1 m GPS in G_d gave jumps of
-#: the order of 100-200 N (issue [channel]). 20 N on a 2000 kg assembly with 15 t of added mass is
+#: the order of 100-200 N. 20 N on a 2000 kg assembly with 15 t of added mass is
 #: about 1e-3 m/s^2, far below the 0.1 m/s^2 smoothness bound of the paper claims. The largest step comes
 #: when a G_d broadcast replaces 10 s of extrapolation along the 1 m GPS filter's rate; with the 2.0 s
 #: beacon-synchronised frame (G_d later in its frame) it measured 20.1-20.3 N, so the bound is 25 N:

@@ -1,4 +1,4 @@
-"""Closed loop (issue [control] sec. 8): four I-AUVs hold a fixed G_d for 60 s with sensors and estimation on."""
+"""Closed loop: four I-AUVs hold a fixed G_d for 60 s with sensors and estimation on."""
 from __future__ import annotations
 
 import numpy as np

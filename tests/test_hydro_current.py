@@ -1,4 +1,4 @@
-"""The implemented fluid-load form in a current (issue [fidelity] item 5).
+"""The implemented fluid-load form in a current.
 
 mbs_models.hydrodynamics writes added mass, its Coriolis-centripetal terms and the damping in the
 velocity relative to the water (Fossen 2011, sec. 10.3); the paper's eq. 31 damps the absolute

@@ -1,4 +1,4 @@
-"""Tests that prove the multibody model (issue [core], sec. 4): structure, kinematics, physics."""
+"""Tests that prove the multibody model: structure, kinematics, physics."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""The Object-Environment layer (sec. 2.1.4, "may be extended"; issue [fidelity] item 4).
+"""The Object-Environment layer (sec. 2.1.4, "may be extended").
 
 Each agent builds the layer's input only from what it knows: the object's box a priori, its own
 pose in the object frame (eq. 16) and its echosounder's obstacle vectors (the same rows its

@@ -1,4 +1,4 @@
-"""Object construction presets (issue [fidelity] item 2): one construction gives mass, displaced
+"""Object construction presets: one construction gives mass, displaced
 volume, inertia, added mass and drag; the swarm can carry each preset's net weight."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Time stamps of the runner's control instants (issue [fidelity] item 3).
+"""Time stamps of the runner's control instants.
 
 Exudyn 1.13.6 calls the pre-step function with t = t_start + h while the state is still at
 t_start. The runner must label what it samples with the state's own time.

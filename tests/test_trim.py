@@ -1,4 +1,4 @@
-"""Working-pose trim of each I-AUV (issue [fidelity] item 1).
+"""Working-pose trim of each I-AUV.
 
 Foam and lead are derived for each I-AUV's initial grasp configuration so that weight and
 buoyancy give no moment with the vehicle level; a released I-AUV (no thrust, no grasp, arm held
@@ -14,7 +14,7 @@ from mbs_models.system import build_system, displaced_volumes
 
 pytestmark = pytest.mark.slow
 
-MAX_FREE_TRIM_DEG = 1.0      # the issue's bound on the free-trim angle
+MAX_FREE_TRIM_DEG = 1.0      # deg: the bound asked of the free trim
 
 
 @pytest.fixture(scope="module")
