@@ -207,7 +207,8 @@ def _fsync_tree(root: Path) -> None:
                 os.close(fd)
 
 
-def _pid_alive(pid: int) -> bool:
+def pid_alive(pid: int) -> bool:
+    """True if a process ``pid`` exists on this host (signal 0 probes without sending anything)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -225,7 +226,7 @@ def _mark_stale(target: Path) -> None:
             pid = int(tmp.name.rsplit("-", 1)[1])
         except ValueError:
             continue
-        if pid == os.getpid() or _pid_alive(pid) or not tmp.is_dir():
+        if pid == os.getpid() or pid_alive(pid) or not tmp.is_dir():
             continue
         stamp = tmp.name[len(f".{target.name}.tmp-"):].rsplit("-", 1)[0]
         partial = target.parent / f"{target.name}.partial-{stamp}"

@@ -9,6 +9,8 @@ import json
 import os
 import signal
 import threading
+import subprocess
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -339,3 +341,27 @@ def test_sweeps_bench_rejects_bad_arguments_before_running(capsys):
         code = main(["bench-sweeps", *argv])
         assert code == 2, f"bench-sweeps {argv}: exit status {code}, expected 2"
         assert expected in capsys.readouterr().err, f"bench-sweeps {argv}: the message must say '{expected}'"
+
+
+def test_a_study_killed_outright_is_not_left_reading_running(tmp_path, studies_dir):
+    """SIGKILL leaves the summary written at the start ('running'); its reader is told the process has
+    gone, while a study whose process still runs keeps reading 'running'."""
+    spec = linear_study(tmp_path, "killed", "[0.0, 0.5]", '[[factors]]\nname = "sleep"\ntarget = "arg:sleep"\n'
+                                                           'values = [30.0]\n')
+    code = ("import sys; sys.path.insert(0, sys.argv[1]);"
+            "from study import paths; from pathlib import Path; paths.STUDIES_DIR = Path(sys.argv[2]);"
+            "from study.sweeps.spec import load_study; from study.sweeps.kinds import sweep;"
+            "sweep(load_study(sys.argv[3]), workers=1, progress=False, batch=1)")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(paths.PROJ_ROOT), str(studies_dir),
+                             str(tmp_path / "killed.toml")], stderr=subprocess.DEVNULL)
+    summary_file = studies_dir / "killed" / "summary.json"
+    deadline = time.monotonic() + 120
+    while not summary_file.is_file() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.1)
+    assert summary_file.is_file(), "the study wrote no summary before its first case"
+    assert Store("killed").read_summary()["failure"] == "running", "a study still running must say so"
+    proc.kill()
+    proc.wait(timeout=30)
+    summary = Store("killed").read_summary()
+    assert not summary["completed"]
+    assert summary["failure"].startswith(f"process {proc.pid} ended before the study completed"), summary["failure"]

@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from study import paths
-from study.outputs import write_bytes_atomic, write_json_atomic
+from study.outputs import pid_alive, write_bytes_atomic, write_json_atomic
 
 
 def study_dir(name: str) -> Path:
@@ -221,10 +221,20 @@ class Store:
         write_bytes_atomic(self.dir / "results.csv", df.to_csv(index=False).encode())
 
     def write_summary(self, summary: dict) -> None:
+        if summary.get("failure") == "running":     # who is running it, so a reader can tell a dead run
+            summary = {**summary, "running_pid": os.getpid(), "running_host": socket.gethostname()}
         _write_json(self.dir / "summary.json", summary)
 
     def read_summary(self) -> dict:
-        return json.loads((self.dir / "summary.json").read_text())
+        """The study's summary; one left 'running' by a process of this host that no longer exists (killed
+        with SIGKILL, out of memory, the machine restarted) says so in its ``failure``."""
+        summary = json.loads((self.dir / "summary.json").read_text())
+        pid = summary.get("running_pid")
+        if (summary.get("failure") == "running" and isinstance(pid, int)
+                and summary.get("running_host") == socket.gethostname() and not pid_alive(pid)):
+            summary["failure"] = (f"process {pid} ended before the study completed (killed or crashed); "
+                                  "running the study again finishes it")
+        return summary
 
     def read_table(self) -> pd.DataFrame:
         return pd.read_parquet(self.dir / "results.parquet")
