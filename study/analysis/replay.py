@@ -78,6 +78,8 @@ OBLIQUE_VIEW_DEG = (30.0, -140.0)
 #: Camera of the view from above (elevation, azimuth), degrees: straight down from the surface,
 #: north to the right and east down the page (the top views of the figures).
 ABOVE_VIEW_DEG = (90.0, -90.0)
+#: Zoom of the view from above, so that its square fills the figure's height as the oblique cube does
+ABOVE_ZOOM = 1.3
 #: The page's camera: eye position in plotly's normalised scene coordinates (about the middle of
 #: the scene; the y and z axes are reversed). Behind and above the start, looking along the path.
 PAGE_CAMERA_EYE = {"x": -0.8, "y": -0.9, "z": 0.42}
@@ -663,7 +665,8 @@ def draw_still(scene: Scene, f: int, view: str = "oblique", window: float | None
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(hi[1], lo[1])                # y (east) and z (down) reversed: a half turn about x, no mirror
     ax.set_zlim(hi[2], lo[2])
-    ax.set_box_aspect(tuple(side))
+    # from above the 3-D box projects to a square that fills a third of the figure: enlarge it
+    ax.set_box_aspect(tuple(side), zoom=ABOVE_ZOOM if view == "above" else 1.0)
     ax.set_xlabel("x north [m]")
     ax.set_ylabel("y east [m]")
     ax.set_zlabel("z down [m]")
