@@ -45,4 +45,4 @@ def test_row_key_table_names_time_series_columns_once(n, m):
     assert len(flat) == len(set(flat)), "a column named twice"
     missing = set(flat) - set(columns(n, m))
     assert not missing, f"keys that are not columns: {sorted(missing)[:5]}"
-    assert len(keys["forces"]) == n and len(keys["forces"][0]) == 3 * (5 + m + 1)
+    assert len(keys["forces"]) == n and len(keys["forces"][0]) == 3 * (5 + m + 2)      # + clutter and total

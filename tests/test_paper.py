@@ -134,6 +134,16 @@ def test_scan_period_echosounder_avoids_both_obstacles(paper_run, paper_metrics,
     for k in hull:
         assert min(hull[k]) > 0.0, f"{k}: hull clearances {np.round(hull[k], 3)} m"
         assert obj[k] > 0.0, f"{k}: object clearance {obj[k]:.3f} m"
+    # the head hears the carried frame and the neighbours all along; the agents drop those echoes once
+    # they know their neighbours' positions: from the start of the transport no track is clutter
+    df = paper_run.timeseries
+    moving = df.t.to_numpy() >= paper_run.scenario.trajectory.t_start
+    for i in range(1, 5):
+        for kind in ("object", "neighbour"):
+            assert (df[f"v{i}_echo_{kind}"] > 0).mean() > 0.5, f"vehicle {i} seldom hears the {kind}"
+        labels = df[[f"v{i}_track{k}_obstacle" for k in range(1, paper_run.world.n_tracks + 1)]].to_numpy()
+        late = np.flatnonzero(moving & np.any(labels == 0, axis=1))
+        assert late.size == 0, f"vehicle {i}: a clutter track at t = {df.t.iloc[late[0]]:.1f} s"
 
 
 def test_obstacle_forces_are_labelled_by_the_true_obstacle_they_belong_to(paper_run, params):
@@ -156,16 +166,18 @@ def test_obstacle_forces_are_labelled_by_the_true_obstacle_they_belong_to(paper_
             assert np.argmin(gaps[k]) == o - 1, (f"vehicle {i}: f_obstacle{o} peaks at {f[k]:.2f} N at t = "
                                                   f"{df.t.iloc[k]:.1f} s, {gaps[k, o - 1]:.2f} m from obstacle {o}, "
                                                   f"{gaps[k].min():.2f} m from obstacle {np.argmin(gaps[k]) + 1}")
-        # the per-obstacle forces are the track forces regrouped: their sums agree at every row
-        tracks = sum(df[[f"v{i}_f_track{k}_{c}" for c in "xyz"]].to_numpy() for k in range(1, len(obstacles) + 1))
+        # the per-obstacle and clutter forces are the track forces regrouped: their sums agree at every row
+        n_tracks = paper_run.world.n_tracks
+        tracks = sum(df[[f"v{i}_f_track{k}_{c}" for c in "xyz"]].to_numpy() for k in range(1, n_tracks + 1))
         by_obstacle = sum(metrics_mod.force(df, i, f"obstacle{o}") for o in range(1, len(obstacles) + 1))
-        np.testing.assert_allclose(by_obstacle, tracks, atol=1e-9, err_msg=f"vehicle {i}")
+        np.testing.assert_allclose(by_obstacle + metrics_mod.force(df, i, "clutter"), tracks, atol=1e-9,
+                                   err_msg=f"vehicle {i}")
     assert peaks >= 4, "each obstacle pushes at least the two vehicles on its side"
     # an obstacle without a track gives NaN, never the other obstacle's error (which reached 20 m when the
     # rows were paired by error): the error stays at the metre level of the tracker
     n_obs = len(obstacles)
     for i in range(1, 5):
-        labels = df[[f"v{i}_track{k}_obstacle" for k in range(1, n_obs + 1)]].to_numpy()
+        labels = df[[f"v{i}_track{k}_obstacle" for k in range(1, paper_run.world.n_tracks + 1)]].to_numpy()
         for o in range(1, n_obs + 1):
             untracked = ~np.any(labels == o, axis=1)
             assert untracked.any() and np.all(np.isnan(df[f"v{i}_dobs{o}_err"].to_numpy()[untracked])), \

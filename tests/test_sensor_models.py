@@ -103,7 +103,8 @@ def test_world_samples_the_sensors_as_their_own_measure_methods(params):
         imu, ps, enc, sonar = ref_sensors
         T = truth["poses"][i]
         acc, gyro, mag = imu.measure(T[:3, :3], truth["acc"][i], truth["omega"][i])
-        returns, ages = sonar.measure(t, T[:3, 3], T[:3, :3], w.obstacle_centres, w.obstacle_radii)
+        # every body that echoes: the obstacles, the carried frame and the neighbours' hulls
+        returns, ages = sonar.measure(t, T[:3, 3], T[:3, :3], *w.echo_bodies(i, truth))
         ref = (acc, gyro, mag, ps.measure(T[2, 3], rho, g), enc.measure(truth["q"][i]), returns, ages)
         for name, a, b in zip(("acc", "gyro", "mag", "pressure", "q", "echo returns", "echo ages"), got, ref):
             np.testing.assert_allclose(a, b, rtol=RTOL, atol=1e-12, equal_nan=True, err_msg=f"vehicle {i + 1} {name}")

@@ -47,13 +47,14 @@ def contributions(df: pd.DataFrame) -> list[str]:
     while f"v1_f_obstacle{k}_x" in df.columns:
         names.append(f"obstacle{k}")
         k += 1
+    if "v1_f_clutter_x" in df.columns:          # the obstacle force of tracks of clutter (scanning head)
+        names.append("clutter")
     return names
 
 
 def hull_bounding_radius(parameters) -> float:
     """Radius of the sphere around the vehicle frame origin that contains the hull box [m]."""
-    v = parameters.vehicle
-    return 0.5 * float(np.sqrt(v.length ** 2 + v.breadth ** 2 + v.height ** 2))
+    return float(parameters.vehicle.bounding_radius)
 
 
 def object_obstacle_clearance(df: pd.DataFrame, parameters, centre, radius) -> np.ndarray:
@@ -230,6 +231,20 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))) if perr.size else float("nan"),
                              "max": float(perr.max()) if perr.size else float("nan")}
     m["estimation_error"] = _m(est, "m", "estimated against true distance vectors (Table 4) and world positions")
+    if "v1_echo_object" in df.columns:          # the scanning head's clutter and what the agents made of it
+        kinds = ("obstacle", "object", "neighbour", "seabed")
+        heard = {k: float(np.mean([df[f"v{i}_echo_{k}"].mean() for i in range(1, n + 1)])) for k in kinds}
+        lab_cols = [[c for c in df.columns if c.startswith(f"v{i}_track") and c.endswith("_obstacle")]
+                    for i in range(1, n + 1)]
+        frac = [float(np.any(df[c].to_numpy() == 0, axis=1).mean()) if c else 0.0 for c in lab_cols]
+        last = [float(df.t.to_numpy()[np.any(df[c].to_numpy() == 0, axis=1)].max())
+                if c and np.any(df[c].to_numpy() == 0) else 0.0 for c in lab_cols]
+        fmax = [float(np.linalg.norm(force(df, i, "clutter"), axis=1).max()) for i in range(1, n + 1)]
+        m["sonar_clutter"] = _m({"held_returns_by_source": heard, "clutter_track_fraction": frac,
+                                 "last_clutter_track_time": last, "max_clutter_force": fmax}, "1, s, N",
+                                "mean held returns per vehicle by true source (world side); per vehicle: fraction of "
+                                "periods with a track the world labels clutter, its last time (s; 0: none), the largest "
+                                "obstacle force of clutter tracks (N)")
     inside = np.all([np.linalg.norm(P[i] - gd_end, axis=1) <= R for i in range(n)], axis=0)
     outside = np.flatnonzero(~inside)
     if not inside[-1]:

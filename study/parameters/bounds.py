@@ -176,6 +176,9 @@ BOUNDS: Mapping[str, Mapping[str, tuple[float, float, str]]] = {
         "echo_scan_period": (0.0, 120.0, "mechanically scanned heads turn once in a few to 20 s; 0 is the "
                                          "fixed-cone model"),
         "echo_gate": (0.01, 100.0, "an association gate of at most 100 m, twice the echosounder's 50 m range"),
+        "echo_max_tracks": (1.0, 1000.0, "an embedded tracker keeps tens of tracks; more than 1000 is a typo"),
+        "echo_reject_margin": (0.0, 10.0, "a margin beyond the beam footprint of at most 10 m: wider would drop "
+                               "every echo near the swarm"),
         "mag_cal_hard_iron_sigma": (0.0, 20.0, "a calibration leaves a fraction of a uT; 20 uT is a calibration "
                                                "that failed"),
         "mag_cal_soft_iron_sigma": (0.0, 0.5, "a calibration leaves soft-iron errors of < 1 %; 0.5 is a "

@@ -1,6 +1,8 @@
 """The vehicle itself: Table 5 (hull and mass), its mass properties and its thruster layout."""
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -57,6 +59,11 @@ class VehicleCharacteristics:
     def dimensions(self) -> np.ndarray:
         """Hull box dimensions ``[length, breadth, height]``, m, shape (3,)."""
         return read_only([self.length, self.breadth, self.height], (3,))
+
+    @property
+    def bounding_radius(self) -> float:
+        """Radius of the sphere about the vehicle frame origin that holds the hull box, m: half its diagonal."""
+        return 0.5 * math.sqrt(self.length ** 2 + self.breadth ** 2 + self.height ** 2)
 
 
 @dataclass(frozen=True, eq=False)

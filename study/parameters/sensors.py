@@ -74,6 +74,8 @@ SCHEMA: Mapping[str, tuple[str, str]] = {
     # scanning echosounder and association
     "echo_scan_period": ("s", "nonneg"),
     "echo_gate": ("m", "pos"),
+    "echo_max_tracks": ("1", "pos_int"),
+    "echo_reject_margin": ("m", "nonneg"),
     # magnetometer calibration residual (eq. 41 compensated with an estimate)
     "mag_cal_hard_iron_sigma": ("uT", "nonneg"),
     "mag_cal_soft_iron_sigma": ("1", "nonneg"),
@@ -191,6 +193,12 @@ class SensorParameters:
         first version, every obstacle seen at every period, labelled).
     echo_gate : float
         Association gate of the agent's obstacle tracks, m.
+    echo_max_tracks : int
+        Capacity of the agent's obstacle tracker: the most tracks it keeps (not the number of obstacles,
+        which no agent knows).
+    echo_reject_margin : float
+        Margin, m, beyond the beam's footprint within which the agent takes a return for a body it knows
+        (the grasped object, a neighbour, the charted seabed) and drops it.
     mag_cal_hard_iron_sigma, mag_cal_soft_iron_sigma : float
         Std of the residual error of the magnetometer calibration (hard iron per axis, uT; each
         element of W, 1): the agent compensates with truth plus this error.
@@ -246,6 +254,8 @@ class SensorParameters:
     encoder_resolution: float
     echo_scan_period: float = 0.0
     echo_gate: float = 5.0
+    echo_max_tracks: int = 8
+    echo_reject_margin: float = 0.3
     mag_cal_hard_iron_sigma: float = 0.0
     mag_cal_soft_iron_sigma: float = 0.0
     clock_offset_sigma: float = 0.0
@@ -287,6 +297,7 @@ class SensorParameters:
                                  f"exactly {list(SCHEMA)}")
         kw = {s: float(values[s]) for s in SCHEMA}
         kw["pressure_init_samples"] = int(round(kw["pressure_init_samples"]))
+        kw["echo_max_tracks"] = int(round(kw["echo_max_tracks"]))
         params = cls(**kw)
         params._check()
         return params

@@ -69,7 +69,8 @@ class AgentKnowledge:
     weight_feedforward : float
         Vertical world force this vehicle adds to carry its share of the object [N] (up < 0 in NED).
     rho, g : water density and gravity for the depth conversion.
-    n_obstacles : int, number of obstacle tracks the agent keeps (rows of eq. 22 vectors).
+    n_obstacles : int, number of rows of eq. 22 vectors: the labelled field-of-view echosounder's obstacle
+        count, or, with a scanning head, the tracker's capacity (``echo_max_tracks``, never the true count).
     mode : 'decentralized' or 'ideal'.
     object_half_sizes : (3,) half extents of the object box (Table 8), known a priori, or None:
         with it the agent adds the Object-Environment layer (sec. 2.1.4, scenario option
@@ -81,6 +82,11 @@ class AgentKnowledge:
         arm base frame (4,4): the CLIK's initial reference and its predefined pose. None = the first
         encoder reading and the pose it gives (the servos then start from the measured, already
         loaded, joints and give up the deflection that carries the object).
+    sonar_priors : study.vehicle.estimation.SonarPriors or None
+        What the vehicle knows a priori of the bodies its scanning head hears besides obstacles (the
+        grasped object's box, the hull size of its neighbours, the chart's seabed depth): the returns
+        they explain are dropped before the tracker (:func:`study.vehicle.estimation.reject_explained`).
+        None: none is dropped.
     Every array field is stored as a read-only copy.
     """
     index: int
@@ -105,6 +111,7 @@ class AgentKnowledge:
     mag_H_d: np.ndarray | None = None
     q_start: np.ndarray | None = None
     T_base_ee_start: np.ndarray | None = None
+    sonar_priors: est.SonarPriors | None = None
 
     def __post_init__(self):
         # Every array is the agent's own read-only copy: a caller's array (the model's arm base, which the
@@ -116,6 +123,10 @@ class AgentKnowledge:
                 copy = np.array(value, dtype=float)
                 copy.setflags(write=False)
                 object.__setattr__(self, f.name, copy)
+        if self.sonar_priors is not None:
+            box = np.array(self.sonar_priors.object_half_sizes, dtype=float)
+            box.setflags(write=False)
+            object.__setattr__(self, "sonar_priors", self.sonar_priors._replace(object_half_sizes=box))
 
 
 @dataclass(frozen=True)
@@ -260,7 +271,7 @@ class VehicleAgent:
         self._sync = ScheduleClock(k.network)     # the surface clock the slots are kept on (beacon-synchronised)
         self._horizon = None                      # surface clock up to which the own slots have been posted
         self._relay = None                 # a USBL fix waiting to ride in the next own position message
-        self._tracker = est.ObstacleTracker(k.n_obstacles, k.sensors.echo_gate)
+        self._tracker = est.ObstacleTracker(k.n_obstacles, k.sensors.echo_gate, k.sonar_priors)
         self._mag_W = np.array(k.sensors.W if k.mag_W is None else k.mag_W, dtype=float)
         self._mag_H_d = np.array(k.sensors.H_d if k.mag_H_d is None else k.mag_H_d, dtype=float)
         self._mahony = None
@@ -389,10 +400,12 @@ class VehicleAgent:
                 d_obs = np.zeros((0, 3))
             elif r.echo_returns is not None:
                 # unlabelled held returns -> world frame, own motion since each ping removed (velocity of the
-                # propagator times the return's age), then associated with the obstacle tracks
+                # propagator times the return's age), those of the known bodies dropped (own object box,
+                # neighbours at the estimated vectors, charted seabed), the rest associated with the tracks
+                own = est.OwnGeometry(eta_obj, R_ov, -nb_rows, float(depth))
                 d_obs = -self._tracker.update_from_echoes(np.asarray(r.echo_returns, float),
                                                           np.asarray(r.echo_ages, float), R_wv,
-                                                          self._prop.velocity())   # eq. 22: surface point -> vehicle
+                                                          self._prop.velocity(), own)   # eq. 22: surface point -> vehicle
             else:
                 d_obs = est.obstacle_vectors_world(r.echo, R_wv).reshape(-1, 3)
         d_obs = np.asarray(d_obs, float)

@@ -228,6 +228,89 @@ class PositionPropagator:
         return np.array([self.x[0, 0], self.x[1, 0], self.z])
 
 
+class SonarPriors(NamedTuple):
+    """What an agent knows a priori of the bodies its sonar sees besides obstacles (:func:`reject_explained`)."""
+
+    object_half_sizes: np.ndarray  #: (3,) half extents of the grasped object's box (Table 8) [m]
+    hull_radius: float             #: bounding-sphere radius of a vehicle's hull (Table 5) [m]
+    seabed: float                  #: charted seabed depth, world z [m] (inf: none)
+    margin: float                  #: ``echo_reject_margin`` [m]
+    half_beam: float               #: half the beam width [rad]
+
+
+class OwnGeometry(NamedTuple):
+    """What the agent has estimated this period that explains clutter (:func:`reject_explained`)."""
+
+    eta_obj: np.ndarray            #: (3,) own position in the object frame (eq. 16)
+    R_ov: np.ndarray               #: (3,3) vehicle to object rotation (eq. 16)
+    neighbours: np.ndarray         #: (k,3) neighbour positions relative to the own one, world (-d_ij, eq. 18)
+    depth: float                   #: own depth from the pressure transmitter (eq. 45) [m]
+
+
+@jit
+def reject_explained(returns_body, rows, R_wv, own, priors):
+    """The world-frame return ``rows`` (:func:`echo_rows`) with those the agent can explain set to NaN.
+
+    A return at range ``rho`` (the held body vector's norm) can have come from anywhere in the beam's
+    footprint there, a disc of radius about ``rho sin(half_beam)`` about the reported point. It is taken
+    for a known body, and dropped, when that body lies within the footprint plus ``priors.margin``:
+
+    * the grasped object: the point in the object frame, ``eta_obj + R_ov R_wv^T row`` (eq. 16), is
+      within that distance of the box of ``object_half_sizes`` (or inside it);
+    * a neighbour: the point is within that distance plus ``hull_radius`` of the neighbour's
+      estimated position (the own estimate of eq. 17-18, never its true position);
+    * the charted seabed: the steepest ray of the beam, at the estimated attitude, reaches within
+      ``margin`` of the seabed's depth below the own depth at that range (the seabed echoes first
+      where that ray meets it).
+
+    The object and the neighbours move with the vehicle (rigid grasp, kept formation), so they are
+    looked for at the held return as heard, ``R_wv s``: the own motion since the ping, which
+    :func:`echo_rows` removes for a fixed obstacle, would move a held echo of a body that moved along
+    off that body (0.5 m for a 5 s old return at 0.1 m/s).
+
+    Returns ``(rows, n_rejected)``; rows already NaN stay NaN and are not counted.
+    """
+    out = rows.copy()
+    n_rej = 0
+    h = priors.object_half_sizes
+    for k in range(rows.shape[0]):
+        q = rows[k]
+        if not (np.isfinite(q[0]) and np.isfinite(q[1]) and np.isfinite(q[2])):
+            continue
+        b = returns_body[k]
+        rho = math.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+        reach = rho * math.sin(priors.half_beam) + priors.margin
+        explained = False
+        # the grasped object's box, in the object frame (the held body vector b as heard, eq. 16)
+        d2 = 0.0
+        for r in range(3):
+            x = own.eta_obj[r] + own.R_ov[r, 0] * b[0] + own.R_ov[r, 1] * b[1] + own.R_ov[r, 2] * b[2]
+            e = max(abs(x) - h[r], 0.0)
+            d2 += e * e
+        if math.sqrt(d2) <= reach:
+            explained = True
+        # a neighbour's hull at its estimated position (world frame, the return as heard)
+        heard = np.empty(3)
+        for c in range(3):
+            heard[c] = R_wv[c, 0] * b[0] + R_wv[c, 1] * b[1] + R_wv[c, 2] * b[2]
+        for j in range(own.neighbours.shape[0]):
+            if explained:
+                break
+            w = heard - own.neighbours[j]
+            if math.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) <= reach + priors.hull_radius:
+                explained = True
+        # the charted seabed, reached by the beam's steepest ray
+        if not explained and math.isfinite(priors.seabed) and rho > 0.0:
+            u2 = (R_wv[2, 0] * b[0] + R_wv[2, 1] * b[1] + R_wv[2, 2] * b[2]) / rho
+            down = math.asin(max(-1.0, min(1.0, u2))) + priors.half_beam
+            if down > 0.0 and own.depth + rho * math.sin(min(down, 0.5 * math.pi)) + priors.margin >= priors.seabed:
+                explained = True
+        if explained:
+            out[k] = np.nan
+            n_rej += 1
+    return out, n_rej
+
+
 class ObstacleTracker:
     """Association of unlabelled echosounder returns with obstacle tracks (input of eq. 22).
 
@@ -246,17 +329,28 @@ class ObstacleTracker:
 
     Rows keep their track from period to period (row k is the k-th track opened), so the force
     of row k acts continuously while the obstacle stays in view. At most ``n_tracks`` tracks
-    are kept; surplus returns are ignored.
+    are kept (a capacity of the software, ``echo_max_tracks``, not the number of obstacles, which
+    the agent does not know); when more new groups appear than rows are free, the nearest groups
+    take them and the rest are ignored.
+
+    Clutter. The head also hears the grasped object, the neighbours and the seabed. Before the
+    association, :meth:`update_from_echoes` drops every return the agent can explain from its own
+    knowledge (:func:`reject_explained` with ``priors``); what it cannot explain is tracked like an
+    obstacle.
 
     Parameters
     ----------
     n_tracks : int
     gate : float (m)
+    priors : SonarPriors, optional
+        None: no return is rejected.
     """
 
-    def __init__(self, n_tracks: int, gate: float):
+    def __init__(self, n_tracks: int, gate: float, priors: SonarPriors | None = None):
         self.gate = float(gate)
         self.tracks = np.full((int(n_tracks), 3), np.nan)
+        self.priors = priors
+        self.rejected = 0            #: returns dropped as known bodies in the last update
 
     def update(self, returns_world) -> np.ndarray:
         """Associate this period's returns (rows vehicle -> echo point, world frame; NaN = none).
@@ -268,10 +362,16 @@ class ObstacleTracker:
         self.tracks = track_update(self.tracks, np.asarray(returns_world, float).reshape(-1, 3), self.gate)
         return self.tracks.copy()
 
-    def update_from_echoes(self, returns_body, ages, R_wv, velocity) -> np.ndarray:
+    def update_from_echoes(self, returns_body, ages, R_wv, velocity, own: OwnGeometry | None = None) -> np.ndarray:
         """:meth:`update` with held returns in the body frame: each rotated to the world frame and moved
-        back by the own motion since its ping (``velocity`` times its age, eq. 22); returns the tracks."""
-        self.tracks = track_update(self.tracks, echo_rows(returns_body, ages, R_wv, velocity), self.gate)
+        back by the own motion since its ping (``velocity`` times its age, eq. 22), those explained by
+        the known bodies dropped (with ``own``, the period's own estimates, and :attr:`priors`); returns
+        the tracks."""
+        rows = echo_rows(returns_body, ages, R_wv, velocity)
+        self.rejected = 0
+        if own is not None and self.priors is not None:
+            rows, self.rejected = reject_explained(returns_body, rows, R_wv, own, self.priors)
+        self.tracks = track_update(self.tracks, rows, self.gate)
         return self.tracks
 
 
@@ -348,7 +448,8 @@ def track_update(tracks, returns, gate):
     ``returns`` rows with a non-finite entry are skipped. A return joins the nearest live track
     (first of equal distances) closer than ``gate``, else the first new group whose first return
     is closer than ``gate``, else opens a group; each track and group keeps its return nearest to
-    the vehicle (first of equal ones); new groups fill the free rows in order.
+    the vehicle (first of equal ones); new groups fill the free rows in order, and when there are more
+    groups than free rows, only the nearest groups (their nearest returns) do.
     """
     n = tracks.shape[0]
     m = returns.shape[0]
@@ -393,8 +494,19 @@ def track_update(tracks, returns, gate):
             gbest[n_groups] = q
             gnorm[n_groups] = qq
             n_groups += 1
+    n_free = 0
+    for k in range(n):
+        if not (np.isfinite(new[k, 0]) and np.isfinite(new[k, 1]) and np.isfinite(new[k, 2])):
+            n_free += 1
+    keep = np.ones(n_groups, dtype=np.bool_)
+    if n_groups > n_free:                    # surplus: the nearest groups take the free rows
+        order = np.argsort(gnorm[:n_groups], kind="mergesort")
+        for r in range(n_free, n_groups):
+            keep[order[r]] = False
     g = 0
     for k in range(n):
+        while g < n_groups and not keep[g]:
+            g += 1
         if g >= n_groups:
             break
         if not (np.isfinite(new[k, 0]) and np.isfinite(new[k, 1]) and np.isfinite(new[k, 2])):

@@ -101,5 +101,5 @@ def vehicle_sensors(truth, imu, imu_noise, pressure, p_noise, resolution, sector
     p = pressure_reading(pos[2], pressure, p_noise)
     q_meas = quantise(q, resolution)
     sonar_sweep(sectors, pos, R, centres, radii, beam, echo_noise, t, held)
-    returns, stamps = held
+    returns, stamps = held[0], held[1]
     return acc, gyro, mag, p, q_meas, returns.copy(), t - stamps

@@ -26,7 +26,7 @@ from study.world import kernels
 from study.world.recorder import Recorder
 from study.world.scenario import Scenario, ScenarioError, check_duration, load_scenario
 from study.world.timing import NO_TIMER
-from study.world.world import World
+from study.world.world import ECHO_SOURCES, World
 from study.world.health import health_line, mission_health
 
 OVT = exu.OutputVariableType
@@ -87,47 +87,63 @@ def scenario_parameters(sc: Scenario, parameters=None):
         raise ScenarioError(f"{sc.path}: [parameters]: {exc}") from None
 
 
-def track_obstacles(position, rows, centres, radii) -> np.ndarray:
+def track_obstacles(position, rows, centres, radii, n_obstacles: int | None = None,
+                    seabed: float = np.inf) -> np.ndarray:
     """Which true obstacle each of a vehicle's obstacle rows belongs to (world side, truth allowed).
 
     ``rows`` (k, 3) are the agent's vectors obstacle surface point -> vehicle (world frame; NaN: no
-    track); the point ``position - row`` is given to the obstacle whose surface is nearest to it
-    (``| |q - c| - r |``). Returns (k,) 1-based obstacle numbers as floats, NaN for a row without a track.
+    track); the point ``position - row`` is given to the body whose surface is nearest to it
+    (``| |q - c| - r |`` over the spheres ``centres``, ``radii``; ``|q_z - seabed|`` for the seabed). The
+    first ``n_obstacles`` spheres (default: all) are the obstacles; the rest (the carried object's and the
+    neighbours' stand-ins, :meth:`study.world.world.World.echo_bodies`) and the seabed are clutter.
+    Returns (k,) 1-based obstacle numbers as floats, 0 for a track of clutter, NaN for a row without a track.
     """
     rows = np.asarray(rows, float).reshape(-1, 3)
     out = np.full(rows.shape[0], np.nan)
-    if not len(radii):
+    radii = np.asarray(radii, float).reshape(-1)
+    m = len(radii) if n_obstacles is None else int(n_obstacles)
+    if not len(radii) and not np.isfinite(seabed):
         return out
     q = np.asarray(position, float)[None, :] - rows
-    gap = np.abs(np.linalg.norm(q[:, None, :] - np.asarray(centres, float)[None, :, :], axis=2) - radii[None, :])
+    gap = np.abs(np.linalg.norm(q[:, None, :] - np.asarray(centres, float).reshape(-1, 3)[None, :, :], axis=2)
+                 - radii[None, :])
+    if np.isfinite(seabed):
+        gap = np.hstack([gap, np.abs(q[:, 2:3] - seabed)])
     ok = np.all(np.isfinite(rows), axis=1)
-    out[ok] = np.argmin(gap[ok], axis=1) + 1.0
+    nearest = np.argmin(gap[ok], axis=1)
+    out[ok] = np.where(nearest < m, nearest + 1.0, 0.0)
     return out
 
 
-def by_obstacle(labels, track_forces, rows, n_obstacles: int) -> tuple[np.ndarray, np.ndarray]:
+def by_obstacle(labels, track_forces, rows, n_obstacles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per true obstacle: the sum of the forces of the tracks labelled with it ((m, 3), zero if none),
     and one row of eq. 22 for it ((m, 3), NaN if no track: the row whose label it is; of several, the
-    first)."""
+    first); and the sum of the forces of the tracks of clutter (label 0), (3,)."""
     f = np.zeros((n_obstacles, 3))
     d = np.full((n_obstacles, 3), np.nan)
+    clutter = np.zeros(3)
     for r, lab in enumerate(labels):
-        if lab == lab:                                # not NaN
+        if lab == lab and lab >= 1:                   # not NaN, an obstacle
             o = int(lab) - 1
             f[o] += track_forces[r]
             if not np.isfinite(d[o, 0]):
                 d[o] = rows[r]
-    return f, d
+        elif lab == 0:
+            clutter += track_forces[r]
+    return f, d, clutter
 
 
 def columns(n_vehicles: int, n_obstacles: int, n_tracks: int | None = None) -> list[str]:
     """Time-series columns of a run with ``n_vehicles`` vehicles and ``n_obstacles`` obstacles, in order.
 
     ``v{i}_f_obstacle{o}_*`` is the obstacle force on vehicle ``i`` attributed to true obstacle ``o``
-    (the sum over the tracks the world labels with it, :func:`track_obstacles`); the agent's own rows
-    are ``v{i}_f_track{k}_*`` with their label ``v{i}_track{k}_obstacle`` (NaN: no track)."""
+    (the sum over the tracks the world labels with it, :func:`track_obstacles`), ``v{i}_f_clutter_*``
+    the obstacle force of the tracks the world labels as clutter (the carried object, a neighbour, the
+    seabed); the agent's own rows are ``v{i}_f_track{k}_*`` (``n_tracks`` of them, default
+    ``n_obstacles``) with their label ``v{i}_track{k}_obstacle`` (0: clutter, NaN: no track);
+    ``v{i}_echo_{kind}`` counts the scanning head's held returns by their true source (world side)."""
     n_tracks = n_obstacles if n_tracks is None else n_tracks
-    names = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(n_obstacles)] + ["total"]
+    names = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(n_obstacles)] + ["clutter", "total"]
     cols = ["t"]
     for i in range(1, n_vehicles + 1):
         cols += [f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")]
@@ -144,6 +160,7 @@ def columns(n_vehicles: int, n_obstacles: int, n_tracks: int | None = None) -> l
     for i in range(1, n_vehicles + 1):
         for k in range(1, n_tracks + 1):
             cols += [f"v{i}_f_track{k}_{c}" for c in "xyz"] + [f"v{i}_track{k}_obstacle"]
+        cols += [f"v{i}_echo_{kind}" for kind in ECHO_SOURCES]
     cols += ["grasp_violation", "joint_violation"]
     for i in range(1, n_vehicles + 1):          # the true joint vector q (DH angle minus its offset), rad
         cols += [f"v{i}_q{k}" for k in range(1, 8)]
@@ -156,15 +173,17 @@ def _row_keys(world: World) -> dict:
     if keys is not None:
         return keys
     n, m = world.n, len(world.obstacle_radii)
-    forces = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["total"]
+    n_tracks = getattr(world, "n_tracks", m)
+    forces = list(FORCE_NAMES_FIXED) + [f"obstacle{k + 1}" for k in range(m)] + ["clutter", "total"]
     keys = {"pose": [[f"v{i}_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
             "obj": [f"obj_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")],
             "forces": [[f"v{i}_f_{name}_{c}" for name in forces for c in "xyz"] for i in range(1, n + 1)],
             "est": [[f"v{i}_est_{c}" for c in ("x", "y", "z", "roll", "pitch", "yaw")] for i in range(1, n + 1)],
             "dobs": [[f"v{i}_dobs{k + 1}_err" for k in range(m)] for i in range(1, n + 1)],
             "q": [[f"v{i}_q{k}" for k in range(1, 8)] for i in range(1, n + 1)],
-            "tracks": [[f"v{i}_f_track{k + 1}_{c}" for k in range(m) for c in "xyz"] for i in range(1, n + 1)],
-            "labels": [[f"v{i}_track{k + 1}_obstacle" for k in range(m)] for i in range(1, n + 1)]}
+            "tracks": [[f"v{i}_f_track{k + 1}_{c}" for k in range(n_tracks) for c in "xyz"] for i in range(1, n + 1)],
+            "labels": [[f"v{i}_track{k + 1}_obstacle" for k in range(n_tracks)] for i in range(1, n + 1)],
+            "echo": [[f"v{i}_echo_{kind}" for kind in ECHO_SOURCES] for i in range(1, n + 1)]}
     world._row_keys = keys
     return keys
 
@@ -191,13 +210,19 @@ def _row(world: World, t: float, truth: dict) -> dict:
     for i, out in enumerate(world.outputs):
         f = out.forces
         rows = np.asarray(out.d_obstacles, float).reshape(-1, 3)
-        # which true obstacle each track belongs to; with the plain echosounder (or ideal vectors) row o is obstacle o
-        labels = (track_obstacles(positions[i], rows, centres, radii) if scanning else
-                  np.where(np.all(np.isfinite(rows), axis=1), np.arange(1.0, m + 1), np.nan))
-        f_obs, d_obs = by_obstacle(labels, f.obstacles, rows, m)
+        # which true obstacle each track belongs to (0: clutter, the object, a neighbour or the seabed); with
+        # the plain echosounder (or ideal vectors) row o is obstacle o
+        if scanning:
+            bodies = world.echo_bodies(i, truth)
+            labels = track_obstacles(positions[i], rows, *bodies, n_obstacles=m, seabed=world.seabed)
+        else:
+            labels = np.where(np.all(np.isfinite(rows), axis=1), np.arange(1.0, m + 1), np.nan)
+        f_obs, d_obs, f_clutter = by_obstacle(labels, f.obstacles, rows, m)
         row.update(zip(keys["tracks"][i], f.obstacles.ravel().tolist()))
         row.update(zip(keys["labels"][i], labels.tolist()))
-        stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f_obs.ravel(), f.total])
+        row.update(zip(keys["echo"][i], world.echo_source_counts(i).tolist()))
+        stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f_obs.ravel(), f_clutter,
+                                  f.total])
         row.update(zip(keys["forces"][i], stacked.tolist()))
         row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
         v = f"v{i+1}_"
@@ -283,7 +308,7 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     T = float(sc.duration if duration is None else duration)
     dt = p.control.dt
     n_ctrl = int(np.floor(T / dt + 1e-9)) + 1
-    rec = Recorder(columns(n_vehicles, len(sc.obstacles)), n_ctrl + 1)
+    rec = Recorder(columns(n_vehicles, len(sc.obstacles), world.n_tracks), n_ctrl + 1)
     state = {"next": 0.0, "k": 0, "failure": None, "h": p.simulation.step, "t_print": 0.0}
     wall0 = time.perf_counter()
     state["t_print"] = wall0             # the first progress line after 2 s, not at the first period

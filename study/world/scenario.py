@@ -16,6 +16,7 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     noise = true                 # false: every sensor noiseless (SensorParameters.noiseless())
     object_environment = false   # true: the agents add the Object-Environment layer (sec. 2.1.4)
     vehicles = 4                 # number of I-AUVs (optional, default 4): 1-4, 6 or 8 (grasp layouts)
+    seabed_depth = 30.0          # optional: depth of a flat seabed (world z, m); absent: none within reach
 
     [object]
     position = [x, y, z]
@@ -124,6 +125,9 @@ class Scenario:
     #: (file, symbol) -> value: the scenario's own parameter rows (``[parameters."file.csv"]``), applied over
     #: the tables by :func:`study.world.runner.scenario_parameters` before anything simulates.
     parameters: Mapping[tuple[str, str], float] = field(default_factory=dict)
+    #: depth of a flat seabed (world z) [m]: it echoes in the scanning sonar's beam, and the agents know it
+    #: from the chart of the site; None: deep water, no seabed within reach of any sensor
+    seabed_depth: float | None = None
 
 
 # --------------------------------------------------------------------------- bounds
@@ -183,6 +187,8 @@ SCHEMA: Mapping[str, _Key] = {
     "object_environment": _Key("bool", required=False, default=False, text="true or false"),
     "vehicles": _Key("int", required=False, default=4, choices=VEHICLE_COUNTS,
                      text="number of I-AUVs: a count with a grasp layout in params/grasps.csv"),
+    "seabed_depth": _Key("number", required=False, default=None, lo=0.0, lo_open=True, hi=MAX_DEPTH_M,
+                         text="m, world z of a flat seabed, below the object and the path"),
     "parameters": _Key("rows", required=False, default={},
                        text='[parameters."FILE.csv"] tables of SYMBOL = number: rows of params/ this scenario sets'),
     "object": _Key("table", children={
@@ -495,7 +501,7 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         surface_offset=sv["offset"],
         obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
         path=path, overrides=applied, object_environment=v["object_environment"], vehicles=v["vehicles"],
-        parameters=v["parameters"])
+        parameters=v["parameters"], seabed_depth=v["seabed_depth"])
 
 
 def _check_geometry(chk: _Checker, v: dict) -> None:
@@ -518,6 +524,12 @@ def _check_geometry(chk: _Checker, v: dict) -> None:
         if z < -1e-9:
             chk.fail("surface_vehicle.offset", f"puts the surface vehicle {-z:g} m above the surface at the "
                      f"path {end} (its z = trajectory.{end} z + offset z = {z:g} m): expected z >= 0")
+    seabed = v["seabed_depth"]
+    if seabed is not None:
+        for where in ("object.position", "trajectory.start", "trajectory.end"):
+            if not points[where][2] < seabed:
+                chk.fail("seabed_depth", f"{seabed:g} m is not below {where} (z = {points[where][2]:g} m): "
+                         "expected the seabed deeper than the object and the path")
     obstacles = v["obstacles"]
     for k, o in enumerate(obstacles):
         for what in ("object.position", "trajectory.start", "trajectory.end"):

@@ -60,6 +60,8 @@ __all__ = [
     "PressureSensor",
     "Echosounder",
     "ScanningSonar",
+    "frame_echo_spheres",
+    "hull_echo_spheres",
     "Clock",
     "calibration_estimate",
     "JointEncoders",
@@ -707,10 +709,18 @@ class ScanningSonar:
     measured range (noise ``echo_sigma``) along the beam axis: the direction error is up to half
     the beam width, as for the real device.
 
+    Clutter. Everything in the water echoes, not only the obstacles: the caller hands in the spheres
+    of every body around the head (the obstacles, and the sphere stand-ins of the carried frame and
+    of the other vehicles' hulls, :func:`frame_echo_spheres`, :func:`hull_echo_spheres`), and a flat
+    seabed at depth ``seabed`` reflects the steepest ray of the cone where that ray meets it
+    (:func:`sonar_echo`). The head's own vehicle and arm do not echo: the head is mounted clear of
+    the hull, and the arm is not modelled as a reflector.
+
     Between sweeps the head holds the last return of every sector (a ping without echo clears
     its sector). Returns carry no label: which obstacle an echo came from is for the agent to
     work out (:class:`study.vehicle.estimation.ObstacleTracker`). Each held return has an age (time
-    since its ping) so that the agent can compensate its own motion since.
+    since its ping) so that the agent can compensate its own motion since. The world keeps the source
+    of each held return (:attr:`sources`: sphere index, -2 seabed, -1 none), which it never hands on.
 
     Parameters
     ----------
@@ -718,9 +728,12 @@ class ScanningSonar:
     rng : numpy.random.Generator
     phase : float, default 0.0
         Head angle at t = 0 (rad).
+    seabed : float, default inf
+        Depth of a flat seabed, world z [m] (the scenario's ``seabed_depth``); inf: none.
     """
 
-    def __init__(self, params: SensorParameters, rng: np.random.Generator, phase: float = 0.0):
+    def __init__(self, params: SensorParameters, rng: np.random.Generator, phase: float = 0.0,
+                 seabed: float = math.inf):
         if not params.echo_scan_period > 0:
             raise ValueError("ScanningSonar needs echo_scan_period > 0")
         if not params.echo_beam_width > 0:
@@ -731,11 +744,12 @@ class ScanningSonar:
         self.angles = phase + 2.0 * math.pi * np.arange(self.n_sectors) / self.n_sectors
         self.returns = np.full((self.n_sectors, 3), np.nan)
         self.stamps = np.full(self.n_sectors, np.nan)
-        #: the held returns and their ping times, which :func:`sonar_sweep` updates in place
-        self.held = (self.returns, self.stamps)
+        self.sources = np.full(self.n_sectors, -1, dtype=np.int64)
+        #: the held returns, their ping times and sources, which :func:`sonar_sweep` updates in place
+        self.held = (self.returns, self.stamps, self.sources)
         #: the head's constants as the record :func:`sonar_ping` and :func:`sonar_sweep` take
         self.beam = SonarBeam(self.angles, 0.5 * params.echo_beam_width_rad, float(params.echo_min_range),
-                              float(params.echo_max_range), float(params.echo_sigma))
+                              float(params.echo_max_range), float(params.echo_sigma), float(seabed))
         self._t_prev = None
 
     def advance(self, t: float):
@@ -761,9 +775,9 @@ class ScanningSonar:
         R_wb : array_like, shape (3, 3)
             Body-to-world rotation.
         sphere_centres : array_like, shape (m, 3)
-            Obstacle centres, world frame, m.
+            Centres of the echoing spheres (obstacles, then any clutter stand-ins), world frame, m.
         radii : array_like, shape (m,)
-            Obstacle radii, m.
+            Their radii, m.
 
         Returns
         -------
@@ -778,6 +792,75 @@ class ScanningSonar:
         sectors, noise = self.advance(t)
         sonar_sweep(sectors, p, np.ascontiguousarray(R), c, r, self.beam, noise, t, self.held)
         return self.returns.copy(), t - self.stamps
+
+
+def _sphere_spacing(radius: float, depth: float) -> float:
+    """Largest spacing of equal spheres of ``radius`` along a line whose union dips at most ``depth``
+    below the swept tube's surface between two centres: ``2 sqrt(r^2 - (r - depth)^2)``."""
+    depth = min(max(float(depth), 0.0), float(radius))
+    return 2.0 * math.sqrt(radius ** 2 - (radius - depth) ** 2)
+
+
+def frame_echo_spheres(length, breadth, height, diameter, depth) -> tuple[np.ndarray, np.ndarray]:
+    """Spheres standing in for the open frame's 12 tubular members as a sonar sees them, object frame.
+
+    Each member (:func:`mbs_models.hydro_coefficients.frame_members`) becomes equal spheres of the
+    tube's radius on its centre line, end to end, spaced so that their union dips at most ``depth``
+    below the tube's surface between two centres (the caller gives half the range noise: the stand-in
+    is then finer than the range the head reports). The spheres at a member's ends sit on the corner
+    nodes, which the welded tubes fill alike.
+
+    Parameters
+    ----------
+    length, breadth, height : float
+        The frame's envelope (Table 8) [m].
+    diameter : float
+        Outer diameter of the members (``frame_member_diameter``) [m].
+    depth : float
+        Largest dip of the stand-in's surface below the tube's between two spheres [m].
+
+    Returns
+    -------
+    centres : (k, 3) object frame [m]; radii : (k,) [m]
+    """
+    from mbs_models.hydro_coefficients import frame_members
+
+    centres, axes, lengths = frame_members(length, breadth, height, diameter)
+    r = 0.5 * float(diameter)
+    step = _sphere_spacing(r, depth)
+    out = []
+    for c, a, L in zip(centres, axes, lengths):
+        n = max(1, int(math.ceil(L / step)))
+        s = np.linspace(-0.5 * L, 0.5 * L, n + 1)
+        out.append(c[None, :] + s[:, None] * a[None, :])
+    pts = np.unique(np.round(np.vstack(out), 12), axis=0)      # the corner nodes once
+    return pts, np.full(len(pts), r)
+
+
+def hull_echo_spheres(length, breadth, height) -> tuple[np.ndarray, np.ndarray]:
+    """Spheres standing in for a vehicle's hull box (Table 5) as a sonar sees it, vehicle frame.
+
+    Spheres of radius half the smallest side, centred on a grid over the box shrunk by that radius,
+    at most one radius apart along each axis: their union spans the box's length, breadth and height
+    (its edges and corners rounded, within the radius). The hull's fins and thrusters are not modelled.
+
+    Parameters
+    ----------
+    length, breadth, height : float
+        The box [m] (Table 5 for a hull; the closed-box object's envelope, Table 8).
+
+    Returns
+    -------
+    centres : (k, 3) vehicle frame [m]; radii : (k,) [m]
+    """
+    half = 0.5 * np.array([length, breadth, height], dtype=float)
+    r = float(half.min())
+    axes = []
+    for h in half - r:
+        n = max(1, int(math.ceil(2.0 * h / r)))
+        axes.append(np.linspace(-h, h, n + 1) if h > 0 else np.zeros(1))
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return grid, np.full(len(grid), r)
 
 
 def _perpendicular_basis(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -854,6 +937,7 @@ class SonarBeam(NamedTuple):
     min_range: float
     max_range: float
     sigma: float                   #: range noise [m]
+    seabed: float = math.inf       #: depth of a flat seabed, world z [m] (inf: none within reach)
 
 
 @jit
@@ -892,22 +976,28 @@ def quantise(q, resolution):
 
 
 @jit
-def sonar_ping(p, R, u_body, centres, radii, beam):
-    """Range of the first echo of the beam along ``u_body`` (head at ``p``, attitude ``R``); NaN = none.
+def sonar_echo(p, R, u_body, centres, radii, beam):
+    """First echo of the beam along ``u_body`` (head at ``p``, attitude ``R``): ``(range, source)``.
 
-    The nearest sphere surface along the cone ray closest to each sphere centre (cone half-angle
-    ``beam.half``); inside a sphere, or outside ``[min_range, max_range]``, no echo.
+    Every echoing body is a union of spheres (``centres``, ``radii``: the obstacles, and the stand-ins of
+    the carried frame and of the neighbours' hulls, :func:`frame_echo_spheres`, :func:`hull_echo_spheres`);
+    for each sphere, the nearest surface point along the cone ray closest to its centre (cone
+    half-angle ``beam.half``), and for the seabed (the plane ``z = beam.seabed``, world NED) the cone ray
+    pointing most steeply down. The nearest of them is the echo (a nearer body occludes a farther one in
+    the same beam). ``source`` is the index of the sphere, ``-2`` for the seabed, ``-1`` for no echo
+    (range NaN): nothing in the cone within ``[min_range, max_range]``, or the head inside a sphere.
     """
     u = np.empty(3)
     for r in range(3):
         u[r] = R[r, 0] * u_body[0] + R[r, 1] * u_body[1] + R[r, 2] * u_body[2]
     best = math.inf
+    src = -1
     for k in range(centres.shape[0]):
         v = centres[k] - p
         r = radii[k]
         dist = math.sqrt(v @ v)
         if dist <= r:
-            return math.nan                      # inside an obstacle: no sensible echo
+            return math.nan, -1                  # inside a body: no sensible echo
         psi = math.acos(max(-1.0, min(1.0, (v @ u) / dist)))
         alpha = math.asin(r / dist)
         if psi > alpha + beam.half:
@@ -917,10 +1007,27 @@ def sonar_ping(p, R, u_body, centres, radii, beam):
         if s > r:
             continue
         rng_hit = dist * math.cos(phi) - math.sqrt(max(r * r - s * s, 0.0))
-        best = min(best, rng_hit)
+        if rng_hit < best:
+            best, src = rng_hit, k
+    if math.isfinite(beam.seabed):
+        # the steepest ray of the cone: elevation below the horizontal of the axis plus the half beam
+        down = math.asin(max(-1.0, min(1.0, u[2]))) + beam.half
+        height = beam.seabed - p[2]
+        if height <= 0.0:
+            return math.nan, -1                  # at or below the seabed: no sensible echo
+        if down > 0.0:
+            rng_hit = height / math.sin(min(down, 0.5 * math.pi))
+            if rng_hit < best:
+                best, src = rng_hit, -2
     if not (beam.min_range <= best <= beam.max_range):
-        return math.nan
-    return best
+        return math.nan, -1
+    return best, src
+
+
+@jit
+def sonar_ping(p, R, u_body, centres, radii, beam):
+    """Range of the first echo of the beam along ``u_body`` (:func:`sonar_echo`); NaN = none."""
+    return sonar_echo(p, R, u_body, centres, radii, beam)[0]
 
 
 @jit
@@ -939,12 +1046,14 @@ def swept_sectors(first, k0, k1, n):
 
 @jit
 def sonar_sweep(sectors, p, R, centres, radii, beam, noise, t, held):
-    """Ping ``sectors`` (unique indices) and update the held returns and their stamps ``held`` in place."""
-    returns, stamps = held
+    """Ping ``sectors`` (unique indices) and update, in place, the held returns, their stamps and their
+    sources (:func:`sonar_echo`; what the world knows of each echo, never handed to the agent) ``held``."""
+    returns, stamps, sources = held
     for k in sectors:
         a = beam.angles[k]
         u_b = np.array([math.cos(a), math.sin(a), 0.0])
-        rho = sonar_ping(p, R, u_b, centres, radii, beam)
+        rho, src = sonar_echo(p, R, u_b, centres, radii, beam)
+        sources[k] = src
         if math.isfinite(rho):
             returns[k] = (rho + beam.sigma * noise[k]) * u_b
             stamps[k] = t

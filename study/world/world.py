@@ -59,8 +59,13 @@ from study.world.sensors import (
     Usbl,
     calibration_estimate,
     declination_model,
+    frame_echo_spheres,
+    hull_echo_spheres,
     object_disturbance,
 )
+
+#: Kinds of the sources of the scanning head's held returns (the world's own record, never the agent's).
+ECHO_SOURCES = ("obstacle", "object", "neighbour", "seabed")
 
 OVT = exu.OutputVariableType
 
@@ -113,8 +118,9 @@ class World:
         self.scanning = sp.echo_scan_period > 0
         self._no_echo = np.full((len(scenario.obstacles), 3), np.nan)
         self._no_echo.setflags(write=False)
+        seabed = np.inf if scenario.seabed_depth is None else float(scenario.seabed_depth)
         if self.scanning:
-            self.echo = [ScanningSonar(sp, extra[2 * n_vehicles + 1 + i]) for i in range(n_vehicles)]
+            self.echo = [ScanningSonar(sp, extra[2 * n_vehicles + 1 + i], seabed=seabed) for i in range(n_vehicles)]
         self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2],
                                        clock=lambda node, t: self.clocks[node].local(t),
                                        true_time=lambda node, local: _true_time(self.clocks[node], local))
@@ -129,6 +135,7 @@ class World:
         self._gd_next = p.network.gd_offset
         self.obstacle_centres = np.array([o.centre for o in scenario.obstacles]).reshape(-1, 3)
         self.obstacle_radii = np.array([o.radius for o in scenario.obstacles])
+        self._clutter_bodies(p)
         self.thrusters = [ThrusterDynamics(p.thrusters.time_constant, self.dt) for _ in range(n_vehicles)]
         self.commands = [np.zeros(p.thrusters.H.shape[1]) for _ in range(n_vehicles)]
         self._H = p.thrusters.H              # a computed property: read once, not at every solver step
@@ -136,6 +143,13 @@ class World:
         w_obj = p.object_mass.weight_in_water(rho, g)
         frames = grasp_frames(p, n_vehicles)
         gains = PotentialGains.from_parameters(p)
+        # with a scanning head the agents track what they hear: a tracker of a stated capacity (they do not
+        # know how many obstacles there are), and what they know a priori of the bodies that are no obstacle
+        n_rows = sp.echo_max_tracks if self.scanning else len(self.obstacle_radii)
+        self.n_tracks = n_rows             #: rows of each agent's eq. 22 vectors (the recorder's track columns)
+        priors = (est.SonarPriors(0.5 * p.object.dimensions, float(p.vehicle.bounding_radius), seabed,
+                                  float(sp.echo_reject_margin), 0.5 * float(sp.echo_beam_width_rad))
+                  if self.scanning else None)
         self.agents = []
         for i in range(n_vehicles):
             sol = self.model.initial[i]
@@ -146,7 +160,7 @@ class World:
                 network=p.network, H=p.thrusters.H,
                 max_thrust=p.thrusters.max_thrust,
                 weight_feedforward=-p.control.weight_compensation * w_obj / n_vehicles,
-                rho=rho, g=g, n_obstacles=len(self.obstacle_radii), mode=scenario.estimation,
+                rho=rho, g=g, n_obstacles=n_rows, mode=scenario.estimation, sonar_priors=priors,
                 object_half_sizes=0.5 * p.object.dimensions if scenario.object_environment else None,
                 mag_W=calibrations[i][0], mag_H_d=calibrations[i][1],
                 q_start=sol.q, T_base_ee_start=forward_kinematics(sol.q, self.model.dh))
@@ -176,6 +190,51 @@ class World:
         f = -p.control.weight_compensation * p.object_mass.weight_in_water(p.environment.rho_w, p.environment.g)
         force = np.tile([0.0, 0.0, f / self.n], (self.n, 1))
         return self.model.settle(p.simulation.settle_time, force)
+
+    def _clutter_bodies(self, p) -> None:
+        """The sphere stand-ins of the bodies that echo in the scanning head besides the obstacles: the
+        carried object (the open frame's members, or the closed box) in its frame and a hull in the vehicle
+        frame (:func:`study.world.sensors.frame_echo_spheres`, :func:`~study.world.sensors.hull_echo_spheres`)."""
+        l, b, h = (float(x) for x in p.object.dimensions)
+        if p.object_mass.construction == 2:          # open frame: its tubes, finer than half the range noise
+            self._object_spheres = frame_echo_spheres(l, b, h, p.object_mass.frame_member_diameter,
+                                                      0.5 * self.sensor_params.echo_sigma)
+        else:                                         # closed box
+            self._object_spheres = hull_echo_spheres(l, b, h)
+        self._hull_spheres = hull_echo_spheres(*(float(x) for x in p.vehicle.dimensions))
+        self.seabed = np.inf if self.scenario.seabed_depth is None else float(self.scenario.seabed_depth)
+        m, k_obj, k_hull = len(self.obstacle_radii), len(self._object_spheres[1]), len(self._hull_spheres[1])
+        # source kind of each sphere index of :meth:`echo_bodies` (the neighbours follow the object)
+        self._source_kind = np.concatenate([np.zeros(m, int), np.ones(k_obj, int),
+                                            np.full(k_hull * (self.n - 1), 2, int)])
+
+    def echo_bodies(self, i: int, truth: dict) -> tuple[np.ndarray, np.ndarray]:
+        """Every sphere that echoes in vehicle ``i``'s scanning head, world frame: the obstacles, the carried
+        object at its true pose and the other vehicles' hulls at theirs (``(centres, radii)``)."""
+        oc, orad = self._object_spheres
+        hc, hrad = self._hull_spheres
+        To = truth["object"]
+        parts_c = [self.obstacle_centres, oc @ To[:3, :3].T + To[:3, 3]]
+        parts_r = [self.obstacle_radii, orad]
+        for j in range(self.n):
+            if j != i:
+                Tj = truth["poses"][j]
+                parts_c.append(hc @ Tj[:3, :3].T + Tj[:3, 3])
+                parts_r.append(hrad)
+        return np.ascontiguousarray(np.vstack(parts_c)), np.concatenate(parts_r)
+
+    def echo_source_counts(self, i: int) -> np.ndarray:
+        """How many of vehicle ``i``'s held returns came from each kind of :data:`ECHO_SOURCES` (world side)."""
+        out = np.zeros(len(ECHO_SOURCES))
+        if not self.scanning:
+            return out
+        src = self.echo[i].sources
+        held = src[np.isfinite(self.echo[i].stamps)]
+        out[3] = np.count_nonzero(held == -2)
+        kinds = self._source_kind[held[held >= 0]]
+        for k in range(3):
+            out[k] = np.count_nonzero(kinds == k)
+        return out
 
     # -- truth ------------------------------------------------------------------------
     def surface_vehicle_position(self, t: float) -> np.ndarray:
@@ -252,6 +311,7 @@ class World:
         imu_noise = imu.rng.standard_normal((3, 3))
         p_noise = ps.rng.standard_normal()
         sectors, echo_noise = sonar.advance(t)
+        bodies = self.echo_bodies(i, truth) if len(sectors) else (self.obstacle_centres, self.obstacle_radii)
         if self._pressure_constants is None:
             self._pressure_constants = [s.constants(self.p.environment.rho_w, self.p.environment.g)
                                         for s in self.pressure]
@@ -259,7 +319,7 @@ class World:
                    truth["omega"][i], truth["q"][i])
         return kernels.vehicle_sensors(truth_i, imu.constants, imu_noise, self._pressure_constants[i], p_noise,
                                        float(self.sensor_params.encoder_resolution), sectors, echo_noise,
-                                       (self.obstacle_centres, self.obstacle_radii), sonar.beam, float(t), sonar.held)
+                                       bodies, sonar.beam, float(t), sonar.held)
 
     def rosv_estimate(self):
         """The surface vehicle's filtered GPS position and velocity (world frame)."""
