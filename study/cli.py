@@ -359,10 +359,13 @@ def build_parser() -> argparse.ArgumentParser:
                     "estimated wall time (params/studies/engine_limits.csv)")
     sw.add_argument("--max-cases", type=int, default=None, metavar="N",
                     help="cap of cases for this run instead of the default (the study runs if it has at most N)")
+    sw.add_argument("--quick", action="store_true", help="run the study's quick tier (its [quick] table) "
+                    "-> reports/studies/NAME_quick/")
     sw.set_defaults(func=_cmd_sweeps)
     sa = sub.add_parser("analyze", help="analyse a study from its stored results -> reports/studies/NAME/analysis/",
                         epilog=EXIT_CODES_HELP)
     sa.add_argument("name", help="study name")
+    sa.add_argument("--quick", action="store_true", help="analyse the quick tier: reports/studies/NAME_quick/")
     sa.set_defaults(func=_cmd_sweeps)
 
     sq = sub.add_parser("report", help="the PDF report from the stored results -> reports/report.pdf (never "

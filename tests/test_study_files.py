@@ -197,3 +197,50 @@ def test_a_misspelt_metric_stops_the_study_on_its_first_case(tmp_path, studies_d
     assert not list((studies_dir / "typo" / "cases").glob("*.json")), "no case of a misspelt study may be stored"
     summary = json.loads((studies_dir / "typo" / "summary.json").read_text())
     assert not summary["completed"] and "metrics" in summary["failure"], summary["failure"]
+
+
+def test_every_shipped_study_states_a_quick_tier_smaller_than_itself():
+    from study.sweeps import size
+    from study.sweeps.spec import available_studies
+    for name in available_studies():
+        full, quick = load_study(name), load_study(name, quick=True)
+        assert quick.name == f"{name}_quick", f"{name}: the quick tier must be its own study NAME_quick"
+        assert size.n_cases(quick) <= size.n_cases(full), f"{name}: the quick tier has more cases than the full one"
+        assert quick.expected_wall_time_s <= full.expected_wall_time_s, f"{name}: quick tier expected to take longer"
+        assert quick.question == full.question and quick.metrics == full.metrics, f"{name}: the quick tier must ask the same"
+
+
+def test_a_quick_table_is_validated_like_the_study(tmp_path, studies_dir, capsys):
+    good = FUNCTION.format(name="q", function="linear", metrics='["f"]', design='kind = "grid"',
+                           factors=X + "values = [0.0, 1.0, 2.0]\n",
+                           extra='[quick]\nexpected_wall_time_s = 5\nvalues = {x = [0.0, 2.0]}\n')
+    path = tmp_path / "q.toml"
+    path.write_text(good)
+    q = load_study(path, quick=True)
+    assert [f.values for f in q.factors] == [(0.0, 2.0)]
+    for bad, needle in (("[quick]\nexpected_wall_time_s = 5\nsoon = 1\n", "'quick.soon'"),
+                        ("[quick]\nwall_time_note = \"x\"\n", "'quick.expected_wall_time_s'"),
+                        ("[quick]\nexpected_wall_time_s = 5\nvalues = {y = [1.0]}\n", "'quick.values.y'"),
+                        ("[quick]\nexpected_wall_time_s = -5\n", "'expected_wall_time_s'")):
+        path.write_text(FUNCTION.format(name="q", function="linear", metrics='["f"]', design='kind = "grid"',
+                                        factors=X + "values = [0.0, 1.0]\n", extra=bad))
+        refused(capsys, path, needle)
+    # a study without a quick tier runs in full; asking for its quick tier is bad input naming [quick]
+    path.write_text(FUNCTION.format(name="q", function="linear", metrics='["f"]', design='kind = "grid"',
+                                    factors=X + "values = [0.0, 1.0]\n", extra=""))
+    load_study(path)
+    refused(capsys, path, "[quick]", "--quick")
+
+
+def test_the_quick_tier_runs_into_its_own_folder_and_says_where(tmp_path, studies_dir, capsys):
+    path = tmp_path / "q.toml"
+    path.write_text(FUNCTION.format(name="q", function="linear", metrics='["f"]', design='kind = "grid"',
+                                    factors=X + "values = [0.0, 1.0, 2.0]\n",
+                                    extra='[quick]\nexpected_wall_time_s = 5\nvalues = {x = [0.0, 2.0]}\n'))
+    assert main(["sweep", str(path), "--quick", "--no-progress", "--workers", "1", "--analyze"]) == 0
+    err = capsys.readouterr().err
+    folder = studies_dir / "q_quick"
+    assert json.loads((folder / "summary.json").read_text())["n_cases"] == 2
+    last = err.strip().splitlines()[-1]
+    assert f"results in {folder}/" in last, f"the last line must name the real output folder: {last}"
+    assert (folder / "analysis" / "indices.csv").is_file(), "--analyze must analyse the quick tier"

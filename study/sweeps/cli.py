@@ -22,6 +22,9 @@ def main(args, argv=None) -> int:
         from study.sweeps.kinds import analyze
         from study.sweeps.spec import NAME_PATTERN
         name = Path(args.name).stem if args.name.endswith(".toml") else args.name
+        if getattr(args, "quick", False):
+            from study.sweeps.spec import QUICK_SUFFIX
+            name += QUICK_SUFFIX
         if not NAME_PATTERN.fullmatch(name):
             print(f"error: analyze: study name {args.name!r} is not a plain identifier ([A-Za-z][A-Za-z0-9_]*)",
                   file=sys.stderr)
@@ -34,11 +37,11 @@ def main(args, argv=None) -> int:
         print(f"analysis of '{name}': {len(res['indices'])} indices, {len(res['figures'])} figures in {res['folder']}")
         return EXIT_OK
     from study.sweeps.common import Interrupted
-    from study.sweeps.kinds import sweep
+    from study.sweeps.kinds import analyze as analyze_study, sweep
     from study.sweeps.runners import RunnerError
     from study.sweeps.store import StudyLocked
     try:
-        spec = load_study(args.name)
+        spec = load_study(args.name, quick=getattr(args, "quick", False))
     except (StudyError, ParameterError, ScenarioError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -66,10 +69,13 @@ def main(args, argv=None) -> int:
     except Interrupted as exc:
         print(f"\ninterrupted: {exc}; stored cases are kept, rerun the same command to resume", file=sys.stderr)
         return EXIT_INTERRUPTED
+    from study.sweeps.store import study_dir
+    where = study_dir(spec.name)
+    if args.analyze and summary["n_done"]:
+        res = analyze_study(spec.name)
+        print(f"analysis: {len(res['figures'])} figures in {res['folder']}", file=sys.stderr)
+    # the last line names the folder the results really went to (IAUV_REPORTS_DIR honoured)
     print(f"study '{spec.name}': {summary['n_done']} done, {summary['n_failed']} failed of {summary['n_cases']} "
           f"in {summary['wall_time_s']:.0f} s (expected {spec.expected_wall_time_s:.0f} s); "
-          f"results in reports/studies/{spec.name}/", file=sys.stderr)
-    if args.analyze and summary["n_done"]:
-        res = analyze(spec.name)
-        print(f"analysis: {len(res['figures'])} figures in {res['folder']}", file=sys.stderr)
+          f"results in {where}/", file=sys.stderr)
     return EXIT_OK if summary["completed"] and summary["n_failed"] == 0 else EXIT_FAILED

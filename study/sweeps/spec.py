@@ -17,6 +17,14 @@ Schema (every key is checked; an unknown key at any depth is an error)::
     keep_timeseries = false         # optional: store each case's time series (cases/KEY/timeseries.parquet)
                                     # for `python -m study replay`; off by default to save space
 
+    [quick]                         # optional (every shipped study has one): the quick tier (`sweep NAME --quick`, `make all`),
+    expected_wall_time_s = 120      # a small version that answers the same question roughly; on this
+    wall_time_note = "..."          # 2-core machine with 2 workers; optional note as above
+    duration = 60.0                 # optional: replaces 'duration' (scenario studies)
+    seeds = [1]                     # optional: replaces 'seeds'
+    n = 2                           # optional: replaces 'design.n'
+    values = {speed = [0.1, 0.4]}   # optional: replaces the listed factors' 'values' (a factor with values)
+
     [fixed]                         # optional: scenario keys set in every case (dotted, quoted)
     "trajectory.end" = [20.0, 0.0, 20.0]
 
@@ -241,8 +249,58 @@ def _shared_factor(i: int, d, file) -> dict:
     return dict(blocks[0])
 
 
-def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
-    """Load and validate a study by name (``params/studies/<name>.toml``) or path; raises :class:`StudyError`."""
+#: The keys of a study's ``[quick]`` table (the quick tier).
+QUICK_KEYS = ("expected_wall_time_s", "wall_time_note", "duration", "seeds", "n", "values")
+#: Suffix of the quick tier's results folder: ``reports/studies/NAME_quick/``.
+QUICK_SUFFIX = "_quick"
+
+
+def _quick_doc(doc: dict, path: Path) -> dict:
+    """The study file with its ``[quick]`` table applied: the quick tier as a study of its own.
+
+    The table replaces the whole-study keys it names (``duration``, ``seeds``, ``design.n``, the ``values``
+    of listed factors, the expected wall time); everything else (question, metrics, design kind, factors'
+    targets and units) is the full study's, so the quick tier answers the same question on fewer or shorter
+    cases. The result is validated exactly as a study file is.
+    """
+    q = doc.get("quick")
+    if not isinstance(q, dict):
+        raise StudyError(f"{path}: no quick tier: add a table [quick] with at least 'expected_wall_time_s' "
+                         f"(optional {list(QUICK_KEYS[1:])})")
+    _unknown(q, QUICK_KEYS, path, "quick.")
+    if "expected_wall_time_s" not in q:
+        raise StudyError(f"{path}: 'quick.expected_wall_time_s' is required (the quick tier's wall time on this "
+                         "2-core machine with 2 workers)")
+    out = {k: v for k, v in doc.items() if k != "quick"}
+    out["name"] = f"{doc.get('name')}{QUICK_SUFFIX}"
+    for key in ("expected_wall_time_s", "wall_time_note", "duration", "seeds"):
+        if key in q:
+            out[key] = q[key]
+    if "n" in q:
+        if not isinstance(doc.get("design"), dict):
+            raise StudyError(f"{path}: 'quick.n' needs a [design] table")
+        out["design"] = dict(doc["design"], n=q["n"])
+    if "values" in q:
+        vals = q["values"]
+        if not isinstance(vals, dict) or not vals:
+            raise StudyError(f"{path}: 'quick.values' must be a table factor = [values], got {vals!r}")
+        facs = [dict(f) for f in doc.get("factors", [])]
+        by_name = {f.get("name"): f for f in facs}
+        for name, v in vals.items():
+            f = by_name.get(name)
+            if f is None or "values" not in f:
+                raise StudyError(f"{path}: 'quick.values.{name}' must name a factor given by 'values'; those are "
+                                 f"{[n for n, g in by_name.items() if 'values' in g]}")
+            f["values"] = v
+        out["factors"] = facs
+    return out
+
+
+def load_study(name_or_path, check_targets: bool = True, quick: bool = False) -> StudySpec:
+    """Load and validate a study by name (``params/studies/<name>.toml``) or path; raises :class:`StudyError`.
+
+    The file's ``[quick]`` table is validated on every load (by building the quick tier as well); with
+    ``quick`` true the quick tier is returned: the study named ``NAME_quick`` (its own results folder)."""
     path = Path(name_or_path)
     if path.suffix != ".toml":
         path = study_path(str(name_or_path))
@@ -253,12 +311,27 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     except tomllib.TOMLDecodeError as exc:
         raise StudyError(f"{path}: not valid TOML ({exc})") from None
     _unknown(doc, ("name", "question", "scenario", "function", "duration", "metrics", "seeds",
-                   "expected_wall_time_s", "wall_time_note", "design", "factors", "fixed", "limit", "keep_timeseries"),
-             path, "")
+                   "expected_wall_time_s", "wall_time_note", "design", "factors", "fixed", "limit", "keep_timeseries",
+                   "quick"), path, "")
+    if quick:
+        return _build(_quick_doc(doc, path), path, check_targets, name_check=f"{path.stem}{QUICK_SUFFIX}")
+    spec = _build(doc, path, check_targets, name_check=path.stem)
+    if "quick" not in doc:
+        return spec
+    try:
+        _build(_quick_doc(doc, path), path, check_targets, name_check=f"{path.stem}{QUICK_SUFFIX}")
+    except StudyError as exc:
+        msg = str(exc)
+        raise StudyError(msg if "quick" in msg else f"{msg} (in the quick tier, [quick])") from None
+    return spec
+
+
+def _build(doc: dict, path: Path, check_targets: bool, name_check: str) -> StudySpec:
+    """Validate one study document (the file, or its quick tier) and build its :class:`StudySpec`."""
     if not isinstance(doc.get("name"), str) or not NAME_PATTERN.fullmatch(doc["name"]):
         raise StudyError(f"{path}: 'name' must be a plain identifier ([A-Za-z][A-Za-z0-9_]*, it names the results "
                          f"folder), got {doc.get('name')!r}")
-    if doc.get("name") != path.stem:
+    if doc.get("name") != name_check:
         raise StudyError(f"{path}: 'name' must equal the file name {path.stem!r}, got {doc.get('name')!r}")
     question = doc.get("question")
     if not isinstance(question, str) or not question.strip():
@@ -318,7 +391,7 @@ def load_study(name_or_path, check_targets: bool = True) -> StudySpec:
     keep = doc.get("keep_timeseries", False)
     if not isinstance(keep, bool) or (keep and function is not None):
         raise StudyError(f"{path}: 'keep_timeseries' must be true or false (scenario studies only), got {keep!r}")
-    spec = StudySpec(path.stem, question.strip(), scenario, function, float(duration) if duration else None,
+    spec = StudySpec(name_check, question.strip(), scenario, function, float(duration) if duration else None,
                      tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path,
                      fixed=dict(fixed), limit=limit, keep_timeseries=keep, raw=doc)
     size.check_hard(spec)
