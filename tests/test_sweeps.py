@@ -296,8 +296,9 @@ paper = 1.0
 
 
 def test_limit_finds_the_level_where_a_metric_crosses_its_bound(tmp_path, studies_dir):
-    """[limit] of a grid: toy clearance = 1.4 - 0.5 a - 0.3 layer (+ 0.006 noise at seed 0) with b at its
-    paper value 0.5 falls below 0.5 from a = 2.0 without the layer and from a = 1.5 with it (a > 1.8 - 0.6 layer)."""
+    """[limit] of a grid, for every level of the other factors: toy clearance = 1.0 - 0.5 a + 0.8 b - 0.3 layer
+    (+ 0.006 noise at seed 0). With b = 0.5 it falls below 0.5 from a = 2.0 without the layer and from a = 1.5
+    with it; with b = 1 it stays above 0.5 over the tested a (the limit lies beyond the range, and is said so)."""
     spec = load_study(write_study(tmp_path, "limits", '''question = "where does the toy clearance drop below 0.5?"
 function = "toy"
 metrics = ["clearance", "effort"]
@@ -325,10 +326,17 @@ values = [false, true]
     assert sweep(spec, workers=1, progress=False)["completed"]
     res = analyze("limits")
     ind = res["indices"].set_index(["metric", "factor", "statistic"]).value
-    assert ind[("clearance", "a limit (layer = False)", "first_below")] == 2.0, ind.filter(like="limit")
-    assert ind[("clearance", "a limit (layer = True)", "first_below")] == 1.5, ind.filter(like="limit")
+    assert ind[("clearance", "a limit (b = 0.5, layer = false)", "first_below")] == 2.0, ind.filter(like="limit")
+    assert ind[("clearance", "a limit (b = 0.5, layer = true)", "first_below")] == 1.5, ind.filter(like="limit")
+    assert np.isnan(ind[("clearance", "a limit (b = 1, layer = false)", "first_below")]), ind.filter(like="limit")
     assert any(f["stem"] == "limit_clearance" for f in res["figures"])
-    assert "b = 0.5" in (res["folder"] / "findings.md").read_text(), "the finding names the factor held at its paper value"
+    findings = (res["folder"] / "findings.md").read_text()
+    assert "b = 1, layer = false: above the tested range (not below 0.5 at any a up to 2)" in findings, findings
+    # the boolean factor is boolean in both result files, and the levels of a sort by value
+    import pandas as pd
+    table = pd.read_parquet(studies_dir / "limits" / "results.parquet")
+    assert pd.api.types.is_bool_dtype(table["layer"]), table.dtypes
+    assert pd.api.types.is_bool_dtype(pd.read_csv(studies_dir / "limits" / "results.csv")["layer"])
     with pytest.raises(StudyError, match="limit.along"):
         load_study(write_study(tmp_path, "limits", (tmp_path / "limits.toml").read_text().split("\n", 1)[1]
                                .replace('along = "a"', 'along = "c"')))
@@ -365,3 +373,19 @@ def test_a_study_killed_outright_is_not_left_reading_running(tmp_path, studies_d
     summary = Store("killed").read_summary()
     assert not summary["completed"]
     assert summary["failure"].startswith(f"process {proc.pid} ended before the study completed"), summary["failure"]
+
+
+def test_failure_causes_are_grouped_by_kind_with_counts():
+    """Failures that differ only in a time, a value, a digest or a path are one kind of cause."""
+    import pandas as pd
+    from study.sweeps.analyze import failure_kinds
+    msgs = pd.Series([f"run diverged at t = {t} s: Newton did not converge (runner.py:{k})" for k, t in
+                      enumerate((12.5, 97.1, 130.0))] +
+                     ["refused: parameter tables 68be9bfb34a2 here (/x/params), a9d7e4cff284 in the case",
+                      "refused: parameter tables 0123456789ab here (/y/params), a9d7e4cff284 in the case", None])
+    kinds = failure_kinds(msgs)
+    assert [(k, n) for k, n, _ in kinds] == [
+        ("run diverged at t = # s: Newton did not converge", 3),
+        ("refused: parameter tables <digest> here (<path>), <digest> in the case", 2),
+        ("no message recorded", 1)], kinds
+    assert kinds[0][2].startswith("run diverged at t = 12.5 s"), "each kind keeps one real message as its example"

@@ -23,6 +23,26 @@ def _m(value, unit: str, note: str | None = None) -> dict:
     return out
 
 
+#: The unit of every top-level metric of :func:`compute` (a study's dotted metric name takes the unit of its
+#: first part); ``tests/test_report.py`` checks it against the units ``compute`` writes.
+METRIC_UNITS = {
+    "final_distance_to_gd": "m", "all_within_final_sphere": "bool", "max_inter_vehicle_distance_deviation": "m",
+    "initial_inter_vehicle_distance": "m", "min_vehicle_vehicle_distance": "m", "min_vehicle_obstacle_clearance": "m",
+    "min_hull_obstacle_clearance": "m", "min_object_obstacle_clearance": "m",
+    "max_lateral_deviation_near_obstacle": "m", "max_grasp_violation": "m or rad", "max_ws_force": "N",
+    "max_racoll_force": "N", "max_collisions_force": "N", "vehicle1_force_share": "1", "vehicle1_mean_force": "N",
+    "force_share_by_vehicle": "1", "polygon_force_cv": "1", "max_roll_pitch": "rad",
+    "max_vehicle_acceleration": "m/s^2", "max_vehicle_acceleration_startup": "m/s^2", "estimation_error": "m",
+    "arrival_time": "s", "control_effort": "N", "grasp_force": "N", "grasp_torque": "N m",
+    "max_thruster_force": "N", "acoustic_load": "byte/s",
+}
+
+
+def metric_unit(name: str) -> str:
+    """Unit of a (dotted) metric name, '' when unknown (a study of a test function)."""
+    return METRIC_UNITS.get(name.split(".")[0], "")
+
+
 def n_vehicles(df: pd.DataFrame) -> int:
     n = 0
     while f"v{n + 1}_x" in df.columns:
@@ -50,6 +70,27 @@ def contributions(df: pd.DataFrame) -> list[str]:
     if "v1_f_clutter_x" in df.columns:          # the obstacle force of tracks of clutter (scanning head)
         names.append("clutter")
     return names
+
+
+def pair_distances(df: pd.DataFrame) -> dict[str, np.ndarray]:
+    """(T,) distance between every pair of vehicles, keyed 'i-j' (1-based, i < j) [m]."""
+    n = n_vehicles(df)
+    P = [positions(df, i) for i in range(1, n + 1)]
+    return {f"{i + 1}-{j + 1}": np.linalg.norm(P[i] - P[j], axis=1) for i, j in itertools.combinations(range(n), 2)}
+
+
+def obstacle_clearance_series(df: pd.DataFrame, centre, radius) -> np.ndarray:
+    """(T, n) distance of each vehicle's frame origin to a sphere's surface over time [m]."""
+    n = n_vehicles(df)
+    return np.stack([np.linalg.norm(positions(df, i) - np.asarray(centre, float), axis=1) - radius
+                     for i in range(1, n + 1)], axis=1)
+
+
+def world_position_error_series(df: pd.DataFrame) -> np.ndarray:
+    """(T, n) distance between each vehicle's estimated and true world position [m] (NaN before a fix)."""
+    n = n_vehicles(df)
+    return np.stack([np.linalg.norm(df[[f"v{i}_est_{c}" for c in "xyz"]].to_numpy() - positions(df, i), axis=1)
+                     for i in range(1, n + 1)], axis=1)
 
 
 def hull_bounding_radius(parameters) -> float:
@@ -142,10 +183,9 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     m["all_within_final_sphere"] = _m(bool(max(final) <= R), "bool", f"every final distance <= R = {R} m")
 
     dev, d_init, dmin = {}, {}, np.inf
-    for i, j in itertools.combinations(range(n), 2):
-        d = np.linalg.norm(P[i] - P[j], axis=1)
-        dev[f"{i + 1}-{j + 1}"] = float(np.max(np.abs(d - d[0])))
-        d_init[f"{i + 1}-{j + 1}"] = float(d[0])
+    for key, d in pair_distances(df).items():
+        dev[key] = float(np.max(np.abs(d - d[0])))
+        d_init[key] = float(d[0])
         dmin = min(dmin, float(d.min()))
     m["max_inter_vehicle_distance_deviation"] = _m(dev, "m", "max |d_ij(t) - d_ij(0)| per pair")
     m["initial_inter_vehicle_distance"] = _m(d_init, "m", "d_ij(0) per pair")
@@ -154,7 +194,7 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     r_hull = hull_bounding_radius(p)
     clear, hull, obj_clear, lat = {}, {}, {}, {}
     for k, o in enumerate(scenario.obstacles, start=1):
-        c = [float((np.linalg.norm(P[i] - o.centre, axis=1) - o.radius).min()) for i in range(n)]
+        c = [float(x) for x in obstacle_clearance_series(df, o.centre, o.radius).min(axis=0)]
         clear[f"obstacle{k}"] = c
         hull[f"obstacle{k}"] = [x - r_hull for x in c]
         obj_clear[f"obstacle{k}"] = float(object_obstacle_clearance(df, p, o.centre, o.radius).min())
@@ -224,8 +264,7 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     ocols = [f"v{i}_dobs{k}_err" for i in range(1, n + 1) for k in range(1, len(scenario.obstacles) + 1)]
     if ocols:
         est["obstacle_vectors"] = err_stats(ocols)
-    perr = np.concatenate([np.linalg.norm(df[[f"v{i}_est_{c}" for c in "xyz"]].to_numpy() - P[i - 1], axis=1)
-                           for i in range(1, n + 1)])
+    perr = world_position_error_series(df).T.ravel()
     perr = perr[np.isfinite(perr)]
     # NaN (as err_stats) when no estimate exists yet: a run shorter than the first USBL fix
     est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))) if perr.size else float("nan"),

@@ -104,8 +104,8 @@ def morris(df, summary, rows, figs, out, notes, store=None):
         ax.plot([0, lim], [0, lim], ":", color="0.5", lw=0.8, label="sigma = mu*")
         ax.set_xlim(0, lim)
         ax.set_ylim(0, lim)
-        ax.set_xlabel(f"mu* of {metric} (change over the full factor range)")
-        ax.set_ylabel("sigma (interaction or non-linearity)")
+        ax.set_xlabel(f"mu* of {metric} [{_munit(metric)}] (change over the full factor range)")
+        ax.set_ylabel(f"sigma [{_munit(metric)}] (interaction or non-linearity)")
         ax.set_title(f"Morris screening: {metric} ({r} trajectories)")
         ax.legend(loc="upper left", fontsize=8)
         save_figure(fig, out, f"morris_{stem(metric)}", figs,
@@ -147,7 +147,7 @@ def sobol(df, summary, rows, figs, out, notes, store=None):
         ax.bar(x + 0.18, res["ST"], 0.36, yerr=res["ST_conf"], capsize=3, label="ST (total)")
         ax.set_xticks(x, problem["names"], rotation=30, ha="right")
         ax.axhline(0, color="0.3", lw=0.6)
-        ax.set_ylabel("Sobol index")
+        ax.set_ylabel("Sobol index [dimensionless]")
         ax.set_title(f"Sobol indices of {metric} (N = {N}, Saltelli)")
         ax.legend(fontsize=8)
         fig.tight_layout()
@@ -170,9 +170,37 @@ def _axis(f) -> str:
     return f"{f['name']} [{f['unit']}]" if f.get("unit") else f["name"]
 
 
+def _munit(metric: str) -> str:
+    """A metric's unit as printed on an axis or a colour bar: 'dimensionless' for ratios and test functions."""
+    from study.analysis.metrics import metric_unit
+    u = metric_unit(metric)
+    return "dimensionless" if u in ("", "1") else u.replace("^2", "²")
+
+
+def _maxis(metric: str) -> str:
+    """Axis label of a metric with its unit."""
+    return f"{metric} [{_munit(metric)}]"
+
+
+def _is_number_col(col) -> bool:
+    """A numeric factor column (booleans are levels, not numbers)."""
+    return pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)
+
+
+def _sort_levels(values) -> list:
+    """Factor levels in the order of their values (numbers by value, False before True, text as text)."""
+    vals = list(values)
+    try:
+        return sorted(vals, key=float)
+    except (TypeError, ValueError):
+        return sorted(vals, key=str)
+
+
 def _fmt(v):
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "base"
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
     if isinstance(v, float):
         return f"{v:.3g}"
     return str(v)
@@ -183,7 +211,7 @@ def _at_paper(df, f):
     paper value among its tested levels (a switch, or a range that missed it)."""
     pv = f.get("paper")
     col = df[f["name"]]
-    if not isinstance(pv, (int, float)) or isinstance(pv, bool) or not pd.api.types.is_numeric_dtype(col):
+    if not isinstance(pv, (int, float)) or isinstance(pv, bool) or not _is_number_col(col):
         return None
     hit = np.isclose(col.astype(float), float(pv))
     return df[hit] if hit.any() else None
@@ -192,51 +220,60 @@ def _at_paper(df, f):
 def limit(df, summary, rows, figs, out, notes):
     """Where ``limit.metric`` falls below ``limit.below`` along factor ``limit.along``.
 
-    Every other numeric factor is held at its paper value (rows at another level are left out); a factor
-    without a numeric paper value among its levels (a switch such as the Object-Environment layer) gives
-    one answer and one line per value. The answer is the lowest tested level of ``along`` whose mean over
-    seeds is below the bound, or none within the tested levels.
+    The answer is given for every combination of levels of the other factors that vary (one line of the
+    figure and one sentence each): the lowest tested level of ``along`` whose mean over seeds is below the
+    bound. When the metric is below the bound already at the lowest tested level, the limit lies at or
+    below the tested range; when it is below at no tested level, the limit lies above it; both are said.
     """
     spec = summary["limit"]
     metric, bound, along = spec["metric"], float(spec["below"]), spec["along"]
     ok = df[df.status == "done"].copy()
-    held, groups = [], []
-    for f in summary["factors"]:
-        if f["name"] == along:
-            continue
-        at = _at_paper(ok, f)
-        if at is not None:
-            ok = at
-            held.append(f"{f['name']} = {_fmt(f['paper'])}")
-        elif ok[f["name"]].nunique() > 1:
-            groups.append(f["name"])
+    groups = [f["name"] for f in summary["factors"] if f["name"] != along and ok[f["name"]].nunique() > 1]
     unit = next((f.get("unit") for f in summary["factors"] if f["name"] == along), "") or ""
-    fig = Figure(figsize=(6.0, 4.0))
+    u = f" {unit}" if unit else ""
+    keys = [()] if not groups else sorted({tuple(r) for r in ok[groups].itertuples(index=False)},
+                                          key=lambda k: tuple(_sort_key(x) for x in k))
+    fig = Figure(figsize=(6.4, 4.2 + 0.18 * len(keys)))
     ax = fig.add_subplot()
     parts = []
-    for key, sub in (ok.groupby(groups) if groups else [((), ok)]):
-        key = key if isinstance(key, tuple) else (key,)
-        label = ", ".join(f"{g} = {v}" for g, v in zip(groups, key)) or "all cases"
+    for n, key in enumerate(keys):
+        sub = ok
+        for g, v in zip(groups, key):
+            sub = sub[sub[g] == v]
+        label = ", ".join(f"{g} = {_fmt(v)}" for g, v in zip(groups, key)) or "all cases"
         g = sub.groupby(along)[metric].mean().sort_index()
         if g.empty:
             continue
         below = [lvl for lvl, v in g.items() if v < bound]
         first = float(below[0]) if below else float("nan")
         rows.append((metric, f"{along} limit ({label})", "first_below", first))
-        parts.append(f"from {along} = {_fmt(first)} {unit}".rstrip() + f" ({label})" if below else
-                     f"at no tested {along} up to {_fmt(float(g.index.max()))} {unit}".rstrip() + f" ({label})")
-        ax.plot(g.index.astype(float), g.to_numpy(), "o-", label=label)
-    ax.axhline(bound, color="C3", ls="--", lw=1, label=f"bound {bound:g}")
+        lo, hi = float(g.index.min()), float(g.index.max())
+        if not below:
+            parts.append(f"{label}: above the tested range (not below {bound:g} at any {along} up to {_fmt(hi)}{u})")
+        elif first == lo:
+            parts.append(f"{label}: at or below the tested range (already below at the lowest {along}, {_fmt(lo)}{u})")
+        else:
+            parts.append(f"{label}: from {along} = {_fmt(first)}{u}")
+        st = {"ls": ("-", "--", "-.", ":")[n % 4], "marker": "osD^vx"[n % 6]}
+        ax.plot(g.index.astype(float), g.to_numpy(), label=label, ms=4, lw=1.2, **st)
+    ax.axhline(bound, color="k", ls=(0, (6, 3)), lw=1, label=f"bound {bound:g} {_munit(metric)}")
     ax.set_xlabel(f"{along} [{unit}]" if unit else along)
-    ax.set_ylabel(metric)
-    ax.set_title(f"{metric} along {along}" + (f" ({', '.join(held)})" if held else ""), fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_ylabel(_maxis(metric))
+    ax.set_title(f"{metric} along {along}, every level of {', '.join(groups) or 'the design'}", fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
     save_figure(fig, out, f"limit_{stem(metric)}", figs,
-          f"{metric} (mean over seeds) against {along}" + (f" with {', '.join(held)} (the paper's values)" if held else "")
-          + f"; dashed: the bound {bound:g}.")
-    notes.append(f"With {', '.join(held) if held else 'every factor as tested'}: {metric} falls below {bound:g} "
-                 + "; ".join(parts) + ".")
+          f"{metric} (mean over seeds) against {along}, one line per combination of the other factors' levels; "
+          f"dashed: the bound {bound:g}.")
+    notes.append(f"{metric} falls below {bound:g} {_munit(metric)} along {along}: " + "; ".join(parts) + ".")
+
+
+def _sort_key(v):
+    try:
+        return (0, float(v), "")
+    except (TypeError, ValueError):
+        return (1, 0.0, str(v))
 
 
 def oat(df, summary, rows, figs, out, notes, store=None):
@@ -286,7 +323,7 @@ def oat(df, summary, rows, figs, out, notes, store=None):
         if math.isfinite(base_v):
             ax.axvline(base_v, color="C3", lw=1, label=f"base case ({base_v:.3g})")
             ax.legend(fontsize=8, loc="lower right")
-        ax.set_xlabel(metric)
+        ax.set_xlabel(_maxis(metric))
         ax.set_title(f"One at a time: range of {metric}")
         fig.tight_layout()
         save_figure(fig, out, f"tornado_{stem(metric)}", figs,
@@ -295,31 +332,36 @@ def oat(df, summary, rows, figs, out, notes, store=None):
 
 
 def grid(df, summary, rows, figs, out, notes, store=None):
+    """A full grid: heat maps of the first two numeric factors, one panel per combination of the levels of
+    every remaining factor (so that every tested level appears), a table row per cell; with one varying
+    factor, every metric against it."""
+    import itertools
     factors = summary["factors"]
     ok = df[df.status == "done"]
     multi = [f for f in factors if ok[f["name"]].nunique() > 1]
-    numeric = [f for f in multi if pd.api.types.is_numeric_dtype(ok[f["name"]])]
+    numeric = [f for f in multi if _is_number_col(ok[f["name"]])]
     other = [f for f in multi if f not in numeric]
     for metric in summary["metrics"]:
         if len(numeric) >= 2:
             fx, fy = numeric[0], numeric[1]
-            grid_ok, held = ok, []
-            for f in numeric[2:]:              # further numeric factors: at their paper value when it was run
-                at = _at_paper(grid_ok, f)
-                if at is not None:
-                    grid_ok = at
-                    held.append(f"{f['name']} = {_fmt(f['paper'])} (paper)")
-                else:
-                    held.append(f"mean over {f['name']}")
-            panels = [(None, grid_ok)] if not other else [(v, grid_ok[grid_ok[other[0]["name"]] == v])
-                                                          for v in grid_ok[other[0]["name"]].unique()]
-            fig = Figure(figsize=(5.2 * len(panels), 4.4))
+            rest = numeric[2:] + other
+            levels = [_sort_levels(ok[f["name"]].dropna().unique()) for f in rest]
+            panels = list(itertools.product(*levels)) if rest else [()]
+            ncol = min(len(panels), 2 if len(panels) == 4 else 3)
+            nrow = math.ceil(len(panels) / ncol)
+            fig = Figure(figsize=(6.4, 2.5 * nrow + 0.9), layout="constrained")
             vmin, vmax = float(ok[metric].min()), float(ok[metric].max())
-            for k, (val, sub) in enumerate(panels):
-                ax = fig.add_subplot(1, len(panels), k + 1)
+            im = None
+            for k, key in enumerate(panels):
+                sub = ok
+                for f, v in zip(rest, key):
+                    sub = sub[sub[f["name"]] == v]
+                ax = fig.add_subplot(nrow, ncol, k + 1)
                 piv = sub.groupby([fy["name"], fx["name"]])[metric].mean().unstack()
+                piv = piv.reindex(index=_sort_levels(ok[fy["name"]].unique()),
+                                  columns=_sort_levels(ok[fx["name"]].unique()))
                 im = ax.imshow(piv.to_numpy(), origin="lower", aspect="auto", cmap="viridis", vmin=vmin, vmax=vmax)
-                ax.set_xticks(range(piv.shape[1]), [_fmt(v) for v in piv.columns], rotation=45, fontsize=7)
+                ax.set_xticks(range(piv.shape[1]), [_fmt(v) for v in piv.columns], fontsize=7)
                 ax.set_yticks(range(piv.shape[0]), [_fmt(v) for v in piv.index], fontsize=7)
                 for i in range(piv.shape[0]):
                     for j in range(piv.shape[1]):
@@ -328,25 +370,21 @@ def grid(df, summary, rows, figs, out, notes, store=None):
                             bright = vmax > vmin and (v - vmin) / (vmax - vmin) > 0.6   # viridis is light there
                             ax.text(j, i, f"{v:.2g}", ha="center", va="center", fontsize=7,
                                     color="k" if bright else "w", zorder=3)
-                for f, axis in ((fx, "x"), (fy, "y")):
-                    pv = f.get("paper")
-                    vals = list(piv.columns if axis == "x" else piv.index)
-                    if isinstance(pv, (int, float)) and not isinstance(pv, bool) and vals:
-                        pos = float(np.interp(pv, [float(v) for v in vals], range(len(vals))))
-                        (ax.axvline if axis == "x" else ax.axhline)(pos, color="r", ls="--", lw=1)
-                ax.set_xlabel(_axis(fx))
-                ax.set_ylabel(_axis(fy))
-                ax.set_title((f"{other[0]['name']} = {val}" if val is not None else metric), fontsize=9)
-                for (a, b), v in sub.groupby([fy["name"], fx["name"]])[metric].mean().items():
-                    rows.append((metric, f"{fy['name']}={_fmt(a)}, {fx['name']}={_fmt(b)}"
-                                 + (f", {other[0]['name']}={val}" if val is not None else ""), "mean", float(v)))
-            fig.colorbar(im, ax=fig.axes, label=metric, shrink=0.85)
-            fig.suptitle(f"{metric} over {fx['name']} and {fy['name']}" + (f", {', '.join(held)}" if held else "")
-                         + " (red dashed: paper value)", fontsize=10)
+                ax.set_xlabel(_axis(fx), fontsize=7.5)
+                ax.set_ylabel(_axis(fy), fontsize=7.5)
+                label = ", ".join(f"{f['name']} = {_fmt(v)}" for f, v in zip(rest, key))
+                ax.set_title(label or metric, fontsize=7.5)
+                for (a_, b_), v in sub.groupby([fy["name"], fx["name"]])[metric].mean().sort_index().items():
+                    rows.append((metric, f"{fy['name']}={_fmt(a_)}, {fx['name']}={_fmt(b_)}"
+                                 + (f", {label.replace(' = ', '=')}" if label else ""), "mean", float(v)))
+            if im is not None:
+                fig.colorbar(im, ax=fig.axes, label=_maxis(metric), shrink=0.9)
+            fig.suptitle(f"{metric} over {fx['name']} and {fy['name']}"
+                         + (f", one panel per {' x '.join(f['name'] for f in rest)}" if rest else ""), fontsize=9)
             save_figure(fig, out, f"heatmap_{stem(metric)}", figs,
                   f"{metric} (mean over seeds) over the grid of {fx['name']} and {fy['name']}"
-                  + (f" ({', '.join(held)})" if held else "")
-                  + (f", one panel per {other[0]['name']}" if other else "") + "; dashed red lines: the paper's values.")
+                  + (f", one panel per level of {' and '.join(f['name'] for f in rest)}" if rest else "")
+                  + "; every tested level appears.")
         elif multi:
             f = multi[0]
             g = ok.groupby(f["name"])[metric].mean()
@@ -364,12 +402,13 @@ def grid(df, summary, rows, figs, out, notes, store=None):
             ax = fig.add_subplot(nrow, ncol, k + 1)
             g = ok.groupby(f["name"])[metric]
             x = list(g.mean().index)
-            xs = range(len(x)) if not pd.api.types.is_numeric_dtype(ok[f["name"]]) else x
+            xs = range(len(x)) if not _is_number_col(ok[f["name"]]) else x
             ax.plot(xs, g.mean().to_numpy(), "o-")
+            ax.set_ylabel(f"[{_munit(metric)}]", fontsize=7)
             if len(summary.get("seeds") or []) > 1:
                 ax.fill_between(xs, g.min().to_numpy(), g.max().to_numpy(), alpha=0.2, label="seed range")
-            if not pd.api.types.is_numeric_dtype(ok[f["name"]]):
-                ax.set_xticks(list(xs), [str(v) for v in x])
+            if not _is_number_col(ok[f["name"]]):
+                ax.set_xticks(list(xs), [_fmt(v) for v in x])
             pv = f.get("paper")
             if isinstance(pv, (int, float)) and not isinstance(pv, bool):
                 ax.axvline(pv, color="r", ls="--", lw=1, label="paper")
@@ -397,7 +436,7 @@ def sampled(df, summary, rows, figs, out, notes, store=None):
             ax.set_xlabel(_axis(f), fontsize=8)
             ax.set_title(f"rho = {rho:.2f}", fontsize=8)
             if k == 0:
-                ax.set_ylabel(metric, fontsize=8)
+                ax.set_ylabel(_maxis(metric), fontsize=8)
         fig.tight_layout()
         save_figure(fig, out, f"scatter_{stem(metric)}", figs,
               f"{metric} against each factor over the sampled design, with Spearman's rank correlation.")
@@ -428,11 +467,37 @@ def seeds(df, summary, rows, figs, out, notes):
         for k, d in enumerate(data):
             ax.plot(np.full(len(d), k), d, ".", color="k", ms=3)
         ax.set_xticks(range(len(order)), order, rotation=45, ha="right", fontsize=7)
-        ax.set_ylabel(metric)
+        ax.set_ylabel(_maxis(metric))
         ax.set_title(f"{metric} over seeds ({len(summary['seeds'])} per point)")
         fig.tight_layout()
         save_figure(fig, out, f"violin_{stem(metric)}", figs,
               f"Distribution of {metric} over the seeds at each design point (violins with medians; dots: the cases).")
+
+
+def _natural(text: str):
+    """Sort key of a row label: its numbers by value ('k_O=5' before 'k_O=10'), the rest as text."""
+    import re
+    return [(0, float(t), "") if re.fullmatch(r"[-+]?\d+(\.\d+)?([eE][-+]?\d+)?", t) else (1, 0.0, t)
+            for t in re.split(r"([-+]?\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)", str(text)) if t]
+
+
+def failure_kinds(failures) -> list[tuple[str, int, str]]:
+    """(kind, count, one example) of the failure messages of a study's cases, most frequent first.
+
+    The kind is the message with its numbers, quoted values and the source line removed: failures that
+    differ only in a time, a value or a case (e.g. one divergence at 97 different instants) are one kind.
+    """
+    import re
+    groups: dict[str, list[str]] = {}
+    for msg in failures.fillna("no message recorded"):
+        kind = re.sub(r"\s*\([\w.]+\.py:\d+\)\s*$", "", str(msg))            # the source line
+        kind = re.sub(r"(?<![\w/])(/[\w.+-]+)+/?", "<path>", kind)               # absolute paths
+        kind = re.sub(r"\b[0-9a-f]{8,64}\b", "<digest>", kind)                    # digests
+        kind = re.sub(r"(?<!\w)'[^']*'(?!\w)|\"[^\"]*\"", "'...'", kind)           # quoted values
+        kind = re.sub(r"(?<![\w.])[-+]?\d+(\.\d+)?([eE][-+]?\d+)?(?![\w.])", "#", kind)   # numbers
+        kind = re.sub(r"\s+", " ", kind).strip()[:140]
+        groups.setdefault(kind, []).append(str(msg))
+    return sorted(((k, len(v), v[0]) for k, v in groups.items()), key=lambda t: (-t[1], t[0]))
 
 
 # -------------------------------------------------------------------------------------- output
@@ -522,9 +587,14 @@ def analyze(name: str, analyzers, folder: Path | None = None) -> dict:
             limit(df, summary, rows, figs, tmp, notes)
         if len(summary.get("seeds") or []) > 1:
             seeds(df, summary, rows, figs, tmp, notes)
+        if (df.status == "failed").any():
+            for kind, n, _ in failure_kinds(df[df.status == "failed"].failure):
+                rows.append(("failures", kind, "count", float(n)))
         ind = pd.DataFrame(rows, columns=["metric", "factor", "statistic", "value"])
         ind.to_csv(tmp / "indices.csv", index=False)
         write_json_atomic(tmp / "figures.json", figs)
+        from study.outputs import command_line
+        write_json_atomic(tmp / "analysis.json", {"command": command_line(), "study": name})
         n_failed = int((df.status == "failed").sum())
         lines = [f"# Study `{name}`", "", f"Question: {summary['question']}", "",
                  f"Design: {summary['design']}. Scenario: {summary['scenario']}"
@@ -532,12 +602,14 @@ def analyze(name: str, analyzers, folder: Path | None = None) -> dict:
                  f"Cases: {summary['n_cases']} planned, {summary['n_done']} done, {summary['n_failed']} failed"
                  + ("" if summary.get("completed") else " (the study is NOT complete)") + ".", ""]
         if n_failed:
-            causes = df[df.status == "failed"].failure.fillna("?").str.slice(0, 120).value_counts()
-            lines += ["Failed cases by cause:", ""] + [f"- {n} x {c}" for c, n in causes.items()] + [""]
+            kinds = failure_kinds(df[df.status == "failed"].failure)
+            lines += [f"Failed cases by kind of cause ({n_failed} in all):", ""]
+            lines += [f"- {n} x {kind} (e.g. {example[:160]})" for kind, n, example in kinds] + [""]
         lines += ["## Findings", ""] + _sentences(summary, ind) + [f"- {n}" for n in notes] + [""]
         for metric in ind.metric.unique():
             sub = ind[ind.metric == metric]
-            wide = sub.pivot_table(index="factor", columns="statistic", values="value", aggfunc="first").reset_index()
+            wide = sub.pivot_table(index="factor", columns="statistic", values="value", aggfunc="first")
+            wide = wide.loc[sorted(wide.index, key=_natural)].reset_index()      # levels by value, not as text
             lines += [f"## {metric}", "", _md_table(wide), ""]
         lines += ["## Figures", ""] + [f"- `{f['stem']}.png`: {f['caption']}" for f in figs] + [""]
         (tmp / "findings.md").write_text("\n".join(lines))

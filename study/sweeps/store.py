@@ -208,9 +208,15 @@ class Store:
                         "wall_time": r.get("wall_time"), "commit": r.get("commit")})
             rows.append(row)
         df = pd.DataFrame(rows)
-        for f in spec.factors:                     # mixed None/number/bool columns: keep them readable
-            if df[f.name].map(lambda v: isinstance(v, (str, bool))).any():
-                df[f.name] = df[f.name].map(_text)
+        for f in spec.factors:
+            col = df[f.name]
+            given = [v for v in col if not (v is None or (isinstance(v, float) and math.isnan(v)))]
+            if given and all(isinstance(v, bool) for v in given):
+                # a switch: booleans in both files (nullable: a case at its base value is missing)
+                df[f.name] = pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else bool(v)
+                                       for v in col], dtype="boolean")
+            elif any(isinstance(v, (str, bool)) for v in given):   # text levels, or mixed: readable text
+                df[f.name] = col.map(_text)
         return df
 
     def write_table(self, df: pd.DataFrame) -> None:

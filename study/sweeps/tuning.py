@@ -221,7 +221,7 @@ def analyze_tuning(df, summary, rows, figs, out, notes, store):
     if not feas.empty:
         ax.plot(feas.sort_values("index")["index"], feas.sort_values("index").cost.cummin(), "-", color="C3", label="best so far")
     ax.set_xlabel("trial")
-    ax.set_ylabel("cost")
+    ax.set_ylabel("cost [dimensionless]")
     ax.set_title("Gain search (optuna TPE): cost per trial")
     ax.legend(fontsize=8)
     fig.tight_layout()
