@@ -227,15 +227,21 @@ def test_vehicle_motion(df, k):
     res = F.fig17_20_vehicle_motion(df, k)
     assert res.number == 16 + k and res.name == f"fig{16 + k}_vehicle{k}_motion"
     assert res.title == f"Fig. {16 + k}: vehicle {k} position and orientation"
-    top, bottom = res.axes
-    assert "[m]" in top.get_ylabel() and "[deg]" in bottom.get_ylabel()
-    assert bottom.get_xlabel() == "t [s]"
-    for c in "xyz":
+    # quantities of different scale on separate axes: x apart from y and z, yaw apart from roll and pitch
+    ax_x, ax_yz, ax_rp, ax_yaw = res.axes
+    assert all("[m]" in a.get_ylabel() for a in (ax_x, ax_yz)) and all("[deg]" in a.get_ylabel() for a in (ax_rp, ax_yaw))
+    assert ax_yaw.get_xlabel() == "t [s]"
+    for c, ax in (("x", ax_x), ("y", ax_yz), ("z", ax_yz)):
         np.testing.assert_allclose(res.lines[c].get_ydata(), df[f"v{k}_{c}"])
-        assert res.lines[c].axes is top
-    for c in ("roll", "pitch", "yaw"):
-        assert res.lines[c].axes is bottom
+        assert res.lines[c].axes is ax, f"{c} on the wrong panel"
+    for c, ax in (("roll", ax_rp), ("pitch", ax_rp), ("yaw", ax_yaw)):
+        assert res.lines[c].axes is ax, f"{c} on the wrong panel"
         np.testing.assert_allclose(res.lines[c].get_ydata(), np.degrees(np.unwrap(df[f"v{k}_{c}"])))
+    # greyscale: the lines sharing a panel differ in line style, not only in colour
+    for ax in res.axes:
+        styles = [ln.get_linestyle() for ln in ax.get_lines() if not ln.get_label().startswith("nearest")
+                  and ln.get_label()[:1] != "_"]
+        assert len(set(styles)) == len(styles), f"{ax.get_ylabel()}: lines differ only by colour ({styles})"
     assert np.all(np.abs(np.diff(res.lines["yaw"].get_ydata())) < 5.0)  # no +-180 deg jump
     for j, tj in enumerate(T_OBSTACLE, start=1):
         assert res.lines[f"nearest_obstacle{j}"].get_xdata()[0] == pytest.approx(tj)
@@ -360,3 +366,14 @@ def test_figures_of_a_short_paper_run(params, tmp_path):
     assert list(results) == EXPECTED
     F.animate_top_view(run.timeseries, run.scenario, params, tmp_path / "top.gif", max_frames=5, dpi=40)
     assert (tmp_path / "top.gif").stat().st_size > 0
+
+
+def test_every_text_prints_at_7_pt_or_more_at_one_width(results):
+    """Drawn at the report's text width (174 mm) and embedded unscaled: every text's size is its print size."""
+    for res in results:
+        fig = res.figure
+        assert fig.get_figwidth() == pytest.approx(F.PRINT_WIDTH_IN, abs=0.01), \
+            f"{res.name}: {fig.get_figwidth():.2f} in wide, not the print width {F.PRINT_WIDTH_IN:.2f} in"
+        small = [(t.get_text()[:30], t.get_fontsize()) for t in fig.findobj(lambda a: hasattr(a, "get_fontsize"))
+                 if hasattr(t, "get_text") and t.get_text().strip() and t.get_visible() and t.get_fontsize() < F.MIN_PRINT_FONT]
+        assert not small, f"{res.name}: text below {F.MIN_PRINT_FONT} pt at print size: {small[:5]}"

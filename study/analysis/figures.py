@@ -84,7 +84,12 @@ _SWARM_COLOUR = "green"
 _INFLUENCE_COLOUR = "red"
 _OBSTACLE_FACE = "0.55"
 _OBSTACLE_MARK_STYLES = (":", "-.", "--")
-_LEGEND_FONT = 8
+_LEGEND_FONT = 7.5
+#: Line style of each component (x, y, z): the figures read in greyscale.
+_COMPONENT_STYLES = {"x": "-", "y": "--", "z": ":"}
+_ANGLE_STYLES = {"roll": "-", "pitch": "--", "yaw": "-."}
+#: Width of every figure drawn for print (the report's 174 mm text width), inches.
+_W = 174.0 / 25.4
 #: Smallest axis span of Fig. 27 as a fraction of the largest (the scales stay equal).
 _MIN_SPAN_3D = 0.35
 #: Fraction of a repulsive curve's bound at which the y axis of Figs. 5-7 is cut.
@@ -241,17 +246,16 @@ def _new_figure(figsize, nrows=1, ncols=1, *, layout="constrained", **subplot_kw
     return fig, tuple(axes)
 
 
-def _finish_axes(ax, *, legend=True, loc="best", outside=False) -> None:
+def _finish_axes(ax, *, legend=True, loc="best", outside=False, ncol=3) -> None:
+    """Grid and legend. ``outside``: below the axes, across the figure's width (never beside the axes,
+    which would narrow the plot); otherwise inside the axes at ``loc``."""
     ax.grid(True, alpha=0.35)
     if legend:
-        if outside and len(ax.figure.axes) == 1:
-            ax.figure.legend(*ax.get_legend_handles_labels(), loc="outside right center",
-                             fontsize=_LEGEND_FONT)
-        elif outside:
-            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=_LEGEND_FONT,
-                      borderaxespad=0.0)
+        if outside:
+            ax.figure.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=ncol,
+                             fontsize=_LEGEND_FONT, frameon=False)
         else:
-            ax.legend(loc=loc, fontsize=_LEGEND_FONT)
+            ax.legend(loc=loc, fontsize=_LEGEND_FONT, framealpha=0.85)
 
 
 def _result(name, number, fig, axes, lines) -> FigureResult:
@@ -301,7 +305,7 @@ def _characteristic_figure(p, number, name, group, title, xlabel, bounds, bands=
     """Shared body of Figs. 5-7: one panel per curve, the bounds as dashed vertical lines."""
     curves = characteristic_curves(PotentialGains.from_parameters(p))
     names = FIGURE_CURVES[group]
-    fig, axes = _new_figure((7.5, 2.3 + 2.1 * len(names)), nrows=len(names), sharex=True)
+    fig, axes = _new_figure((_W, 1.9 + 1.9 * len(names)), nrows=len(names), sharex=True)
     lines = {}
     for n, (ax, cname) in enumerate(zip(axes, names)):
         d, f = curves[cname]
@@ -328,7 +332,7 @@ def _characteristic_figure(p, number, name, group, title, xlabel, bounds, bands=
         ax.set_ylabel("f [N], > 0 repulsive")
         _finish_axes(ax, loc="lower left" if top <= 0.0 else "center right")
     axes[-1].set_xlabel(xlabel)
-    fig.suptitle(title)
+    fig.suptitle(title, fontsize=9.5)
     return _result(name, number, fig, axes, lines)
 
 
@@ -466,7 +470,7 @@ def _draw_swarm_xy(ax, df, p, row, *, numbers=False, start_label=True) -> dict:
 
 
 def _initial_scene(df, sc, p, number, name, title, zoom):
-    fig, (ax,) = _new_figure((11.0, 6.0) if not zoom else (10.0, 6.2), layout="compressed")
+    fig, (ax,) = _new_figure((_W, 4.2) if not zoom else (_W, 5.6), layout="constrained")
     lines = _draw_environment_xy(ax, sc, p)
     R = p.vehicle_vehicle.R
     gd0 = _position(df, "gd", 0)
@@ -484,10 +488,10 @@ def _initial_scene(df, sc, p, number, name, title, zoom):
     else:
         ax.margins(0.03)
         ax.autoscale_view()
-        _fit_height(fig, ax, 6.5)
-    ax.set_title(f"t = {_col(df, 't')[0]:g} s, view from above (z down, into the page)", fontsize=9)
-    _finish_axes(ax, outside=True)
-    fig.suptitle(title)
+        _fit_height(fig, ax, _W - 0.6, extra=1.9)
+    ax.set_title(f"t = {_col(df, 't')[0]:g} s, view from above (z down, into the page)", fontsize=8)
+    _finish_axes(ax, outside=True, ncol=2)
+    fig.suptitle(title, fontsize=9.5)
     return _result(name, number, fig, (ax,), lines)
 
 
@@ -560,27 +564,34 @@ def fig17_20_vehicle_motion(df, k: int) -> FigureResult:
     prefix = f"v{k}"
     _require(df, ["t"] + [f"{prefix}_{c}" for c in _AXES_XYZ + ("roll", "pitch", "yaw")])
     t = _col(df, "t")
-    fig, (ax_p, ax_a) = _new_figure((8.5, 6.5), nrows=2, sharex=True)
+    # four panels: x (tens of metres) apart from y and z (metres), yaw (tens of degrees) apart from the roll and
+    # pitch (tenths of a degree) the smoothness claim is about
+    fig, (ax_x, ax_yz, ax_rp, ax_yaw) = _new_figure((_W, 7.4), nrows=4, sharex=True)
+    ax_p, ax_a = ax_x, ax_rp
     lines = {}
-    for c in _AXES_XYZ:
-        (lines[c],) = ax_p.plot(t, _col(df, f"{prefix}_{c}"), color=_COMPONENT_COLOURS[c], label=c)
+    (lines["x"],) = ax_x.plot(t, _col(df, f"{prefix}_x"), color=_COMPONENT_COLOURS["x"], ls="-", label="x (north)")
+    for c, text in (("y", "y (east)"), ("z", "z (down)")):
+        (lines[c],) = ax_yz.plot(t, _col(df, f"{prefix}_{c}"), color=_COMPONENT_COLOURS[c], ls=_COMPONENT_STYLES[c],
+                                 label=text)
     for (c, text), colour in zip(_ANGLES, _COMPONENT_COLOURS.values()):
-        (lines[c],) = ax_a.plot(t, _unwrap_deg(df[f"{prefix}_{c}"]), color=colour, label=text)
+        ax = ax_yaw if c == "yaw" else ax_rp
+        (lines[c],) = ax.plot(t, _unwrap_deg(df[f"{prefix}_{c}"]), color=colour, ls=_ANGLE_STYLES[c], label=text)
     for (j, tj), style in zip(_nearest_obstacle_times(df, k).items(), _OBSTACLE_MARK_STYLES):
-        for n, ax in enumerate((ax_p, ax_a)):
-            vl = ax.axvline(tj, color="0.35", ls=style, lw=1.2,
+        for n, ax in enumerate((ax_x, ax_yz, ax_rp, ax_yaw)):
+            vl = ax.axvline(tj, color="0.35", ls=style, lw=1.0,
                             label=f"nearest to obstacle {j} (t = {tj:.0f} s)" if n == 0 else None)
             lines.setdefault(f"nearest_obstacle{j}", vl)
-    ax_p.set_ylabel("position [m] (world NED)")
-    ax_p.set_title("position (z down)", fontsize=9)
-    ax_a.set_ylabel("orientation [deg]")
-    ax_a.set_title("orientation: roll, pitch, yaw (ZYX Euler angles, unwrapped)", fontsize=9)
-    ax_a.set_xlabel("t [s]")
-    _finish_axes(ax_p, outside=True)
-    _finish_axes(ax_a, outside=True)
-    ax_p.set_xlim(t[0], t[-1])
-    fig.suptitle(f"Fig. {16 + k}: vehicle {k} position and orientation")
-    return _result(f"fig{16 + k:02d}_vehicle{k}_motion", 16 + k, fig, (ax_p, ax_a), lines)
+    ax_x.set_ylabel("x [m]")
+    ax_yz.set_ylabel("y, z [m]")
+    ax_rp.set_ylabel("roll, pitch [deg]")
+    ax_yaw.set_ylabel("yaw [deg]")
+    ax_yaw.set_xlabel("t [s]")
+    ax_x.set_title("position (world NED) and orientation (ZYX Euler angles, unwrapped)", fontsize=8)
+    for ax in (ax_x, ax_yz, ax_rp, ax_yaw):
+        _finish_axes(ax, loc="best")
+    ax_x.set_xlim(t[0], t[-1])
+    fig.suptitle(f"Fig. {16 + k}: vehicle {k} position and orientation", fontsize=9.5)
+    return _result(f"fig{16 + k:02d}_vehicle{k}_motion", 16 + k, fig, (ax_x, ax_yz, ax_rp, ax_yaw), lines)
 
 
 # ----------------------------------------------------------------------------
@@ -591,12 +602,14 @@ def _force_figure(df, contribution, vehicle, number, name, title, magnitude):
     _require(df, ["t"] + cols)
     t = _col(df, "t")
     F = df[cols].to_numpy(dtype=float)
-    fig, (ax,) = _new_figure((8.5, 4.6))
+    fig, (ax,) = _new_figure((_W, 3.6))
     lines = {}
     for c, column in zip(_AXES_XYZ, F.T):
-        (lines[c],) = ax.plot(t, column, color=_COMPONENT_COLOURS[c], lw=1.2, label=f"$F_{c}$")
+        (lines[c],) = ax.plot(t, column, color=_COMPONENT_COLOURS[c], ls=_COMPONENT_STYLES[c], lw=1.2,
+                              label=f"$F_{c}$")
     if magnitude:
-        (lines["magnitude"],) = ax.plot(t, np.linalg.norm(F, axis=1), color="k", lw=1.0, label=r"$\|F\|$")
+        (lines["magnitude"],) = ax.plot(t, np.linalg.norm(F, axis=1), color="k", lw=1.6, alpha=0.6,
+                                        label=r"$\|F\|$")
     ax.axhline(0.0, color="0.5", lw=0.8)
     for (j, tj), style in zip(_nearest_obstacle_times(df, vehicle).items(), _OBSTACLE_MARK_STYLES):
         lines[f"nearest_obstacle{j}"] = ax.axvline(tj, color="0.35", ls=style, lw=1.0,
@@ -604,8 +617,8 @@ def _force_figure(df, contribution, vehicle, number, name, title, magnitude):
     ax.set_xlim(t[0], t[-1])
     ax.set_xlabel("t [s]")
     ax.set_ylabel("force [N] (world frame NED)")
-    _finish_axes(ax, outside=True)
-    fig.suptitle(title)
+    _finish_axes(ax, outside=True, ncol=3)
+    fig.suptitle(title, fontsize=9.5)
     return _result(name, number, fig, (ax,), lines)
 
 
@@ -686,14 +699,15 @@ def fig27_trajectories_3d(df, sc, p) -> FigureResult:
     """
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
-    fig = Figure(figsize=(10.0, 6.2), layout="constrained")
+    fig = Figure(figsize=(_W, 5.6), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     lines = {}
     pts = []
     last = len(df) - 1
     for i in _vehicle_ids(df):
         xyz = _position(df, f"v{i}")
-        (lines[f"vehicle{i}"],) = ax.plot(*xyz.T, color=_vcolour(i), lw=1.2, label=f"vehicle {i}")
+        (lines[f"vehicle{i}"],) = ax.plot(*xyz.T, color=_vcolour(i), lw=1.2, ls=LINE_STYLES[(i - 1) % 4],
+                                          label=f"vehicle {i}")
         pos, rpy = _pose(df, f"v{i}", last)
         lines[f"vehicle{i}_final"] = ax.add_collection3d(
             Line3DCollection(_box_edges(pos, rpy, _sizes(p.vehicle)), colors=_vcolour(i), linewidths=1.5))
@@ -735,10 +749,11 @@ def fig27_trajectories_3d(df, sc, p) -> FigureResult:
     ax.set_ylabel("y (east) [m]")
     ax.set_zlabel("z (down) [m]")
     ax.view_init(elev=24.0, azim=-58.0)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside right center", fontsize=_LEGEND_FONT)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=_LEGEND_FONT,
+               frameon=False)
     ax.set_title(f"trajectories over 0-{_col(df, 't')[-1]:g} s, boxes at the last sample; "
-                 "equal scales, z axis points down", fontsize=9)
-    fig.suptitle("Fig. 27: final conditions of the I-AUV swarm (3-D trajectories)")
+                 "equal scales, z axis points down", fontsize=8)
+    fig.suptitle("Fig. 27: final conditions of the I-AUV swarm (3-D trajectories)", fontsize=9.5)
     return _result("fig27_trajectories_3d", 27, fig, (ax,), lines)
 
 
@@ -761,12 +776,12 @@ def fig28_trajectories_xy(df, sc, p) -> FigureResult:
         ``"desired_path"``, ``"obstacleJ"``, ``"swarm_sphere_final"`` (circle of radius R around
         G_d at the last sample) and the final hulls ``"vehicle1"`` .. and ``"object"``.
     """
-    fig, (ax,) = _new_figure((11.5, 5.2), layout="compressed")
+    fig, (ax,) = _new_figure((_W, 4.0), layout="constrained")
     lines = _draw_environment_xy(ax, sc, p, influence=False)
     for i in _vehicle_ids(df):
         xy = _position(df, f"v{i}")
         (lines[f"vehicle{i}_path"],) = ax.plot(xy[:, 0], xy[:, 1], color=_vcolour(i), lw=1.1,
-                                               label=f"vehicle {i} trajectory")
+                                               ls=LINE_STYLES[(i - 1) % 4], label=f"vehicle {i} trajectory")
         ax.plot(xy[0, 0], xy[0, 1], "o", color=_vcolour(i), ms=4)
     xy = _position(df, "obj")
     (lines["object_path"],) = ax.plot(xy[:, 0], xy[:, 1], color=_OBJECT_COLOUR, lw=1.4, label="object centre")
@@ -783,10 +798,10 @@ def fig28_trajectories_xy(df, sc, p) -> FigureResult:
     _top_view_axes(ax)
     ax.margins(0.04)
     ax.autoscale_view()
-    _fit_height(fig, ax, 8.0)
-    ax.set_title("view from above (z down, into the page); dots: start, boxes: last sample", fontsize=9)
-    _finish_axes(ax, outside=True)
-    fig.suptitle("Fig. 28: final conditions of the I-AUV swarm (2-D trajectories, x-y plane)")
+    _fit_height(fig, ax, _W - 0.6, extra=1.9)
+    ax.set_title("view from above (z down, into the page); dots: start, boxes: last sample", fontsize=8)
+    _finish_axes(ax, outside=True, ncol=3)
+    fig.suptitle("Fig. 28: final conditions of the I-AUV swarm (2-D trajectories, x-y plane)", fontsize=9.5)
     return _result("fig28_trajectories_xy", 28, fig, (ax,), lines)
 
 
@@ -931,3 +946,147 @@ def animate_top_view(df, sc, p, path, *, fps: int = 12, max_frames: int = 150, d
             clock.set_text(f"t = {t[r]:6.1f} s")
             writer.grab_frame()
     return path
+
+
+# ----------------------------------------------------------------------------
+# the report's own figures: drawn at print size (one width), greyscale-safe
+# ----------------------------------------------------------------------------
+#: Width of a full-width figure on the report's A4 page (174 mm text width), inches: figures drawn at
+#: this width are embedded unscaled, so a font of N pt prints at N pt.
+PRINT_WIDTH_IN = 174.0 / 25.4
+#: Smallest font of any text at print size, pt.
+MIN_PRINT_FONT = 7.0
+#: Line styles and markers that tell series apart without colour (vehicles, pairs, components).
+LINE_STYLES = ("-", "--", "-.", ":", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 1)))
+MARKERS = ("o", "s", "^", "D", "v", "x", "P", "*")
+
+
+def _style(k: int, n_points: int) -> dict:
+    """Colour, line style and sparse markers of series ``k`` (0-based) of ``n_points`` samples."""
+    return {"color": _VEHICLE_COLOURS[k % len(_VEHICLE_COLOURS)], "ls": LINE_STYLES[k % len(LINE_STYLES)],
+            "marker": MARKERS[k % len(MARKERS)], "markevery": max(1, n_points // 8) + 3 * k, "ms": 3.5, "lw": 1.1}
+
+
+def _legend_below(ax, ncol: int = 4, fontsize: float = 7.5) -> None:
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=ncol, fontsize=fontsize,
+                  frameon=False)
+
+
+def key_figure(df, sc, p) -> FigureResult:
+    """The report's key figure: the transport seen from above, hulls drawn at the closest approach to
+    each obstacle (the row where a vehicle's frame origin is nearest the obstacle's surface)."""
+    fig, (ax,) = _new_figure((PRINT_WIDTH_IN, 2.6))
+    lines = _draw_environment_xy(ax, sc, p, influence=False)
+    P = {i: _position(df, f"v{i}") for i in _vehicle_ids(df)}
+    n = len(df)
+    for k, (i, xy) in enumerate(P.items()):
+        st = _style(k, n)
+        (lines[f"vehicle{i}_path"],) = ax.plot(xy[:, 0], xy[:, 1], label=f"vehicle {i}", **dict(st, lw=0.9))
+    obj = _position(df, "obj")
+    (lines["object_path"],) = ax.plot(obj[:, 0], obj[:, 1], color="k", lw=1.6, label="object centre")
+    for j, ob in enumerate(sc.obstacles, start=1):
+        d = np.stack([np.linalg.norm(xy - ob.centre, axis=1) for xy in P.values()], axis=1)
+        row = int(np.unravel_index(int(np.argmin(d)), d.shape)[0])
+        _draw_swarm_xy(ax, df, p, row, numbers=False, start_label=False)
+    allxy = np.vstack(list(P.values()) + [obj])
+    pad = 1.5
+    ax.set_xlim(min(allxy[:, 0].min(), min(o.centre[0] - o.radius for o in sc.obstacles)) - pad,
+                max(allxy[:, 0].max(), max(o.centre[0] + o.radius for o in sc.obstacles)) + pad)
+    ax.set_ylim(min(allxy[:, 1].min(), min(o.centre[1] - o.radius for o in sc.obstacles)) - pad,
+                max(allxy[:, 1].max(), max(o.centre[1] + o.radius for o in sc.obstacles)) + pad)
+    _top_view_axes(ax)
+    ax.tick_params(labelsize=7.5)
+    ax.xaxis.label.set_size(8)
+    ax.yaxis.label.set_size(8)
+    ax.grid(True, alpha=0.3)
+    _legend_below(ax, ncol=4, fontsize=7)
+    return _result("key_figure", 0, fig, (ax,), lines)
+
+
+def series_figure(t, panels, *, title=None, xlabel="t [s]", height=None, name="series") -> FigureResult:
+    """Time series on stacked panels with a shared time axis.
+
+    ``panels`` is a list of dicts: ``{"series": {label: y}, "ylabel": str, "hline": (value, label) | None,
+    "ylim": (lo, hi) | None}``; each series gets its own colour, line style and markers.
+    """
+    n = len(panels)
+    fig, axes = _new_figure((PRINT_WIDTH_IN, height or (1.2 + 1.9 * n)), nrows=n, sharex=True)
+    lines = {}
+    t = np.asarray(t, float)
+    for ax, panel in zip(axes, panels):
+        for k, (label, y) in enumerate(panel["series"].items()):
+            (lines[label],) = ax.plot(t, np.asarray(y, float), label=label, **_style(k, len(t)))
+        if panel.get("hline"):
+            value, hl = panel["hline"]
+            ax.axhline(value, color="0.2", ls=(0, (6, 3)), lw=1.0, label=hl)
+        if panel.get("ylim"):
+            ax.set_ylim(*panel["ylim"])
+        ax.set_ylabel(panel["ylabel"], fontsize=8)
+        ax.tick_params(labelsize=7.5)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc=panel.get("loc", "upper right"), fontsize=7, ncol=panel.get("ncol", 3), framealpha=0.85)
+    axes[-1].set_xlabel(xlabel, fontsize=8)
+    axes[0].set_xlim(t[0], t[-1])
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _result(name, 0, fig, axes, lines)
+
+
+def acoustic_schedule(log, first_s: float = 60.0) -> FigureResult:
+    """The acoustic schedule from a run's network log: each frame sent, by sender (rows) and kind
+    (marker), over the first ``first_s`` seconds (top) and the whole run as frames per minute (bottom)."""
+    sends = log[log.event == "send"]
+    kinds = sorted(sends.kind.unique())
+    srcs = sorted(sends.src.unique())
+    name = {s: ("surface vehicle" if s < 0 else f"vehicle {int(s) + 1}") for s in srcs}
+    fig, (ax1, ax2) = _new_figure((PRINT_WIDTH_IN, 4.6), nrows=2)
+    lines = {}
+    early = sends[sends.time <= first_s]
+    for k, kind in enumerate(kinds):
+        sub = early[early.kind == kind]
+        y = [srcs.index(s) for s in sub.src]
+        lines[kind] = ax1.scatter(sub.time, y, marker=MARKERS[k % len(MARKERS)], s=16,
+                                  color=_VEHICLE_COLOURS[k % len(_VEHICLE_COLOURS)], label=kind.replace("_", " "),
+                                  edgecolors="k", linewidths=0.3)
+    ax1.set_yticks(range(len(srcs)), [name[s] for s in srcs], fontsize=7.5)
+    ax1.set_xlabel("t [s]", fontsize=8)
+    ax1.set_xlim(0, first_s)
+    ax1.set_title(f"frames sent in the first {first_s:g} s", fontsize=8)
+    ax1.tick_params(labelsize=7.5)
+    ax1.grid(True, axis="x", alpha=0.3)
+    ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.25), ncol=len(kinds), fontsize=7, frameon=False)
+    t_end = float(log.time.max())
+    edges = np.arange(0.0, t_end + 60.0, 60.0)
+    for k, kind in enumerate(kinds):
+        sub = sends[sends.kind == kind]
+        h, _ = np.histogram(sub.time, edges)
+        ax2.plot(edges[:-1] / 60.0, h, drawstyle="steps-post", label=kind.replace("_", " "),
+                 **{kk: v for kk, v in _style(k, len(h)).items() if kk != "markevery"}, markevery=2)
+    lost = log[(log.event == "deliver") & (log.lost.astype(str).str.lower() == "true")] if "lost" in log else []
+    ax2.set_xlabel("t [min]", fontsize=8)
+    ax2.set_ylabel("frames sent per minute", fontsize=8)
+    ax2.set_title(f"frames per minute over the run ({len(sends)} sent, {len(lost)} lost)", fontsize=8)
+    ax2.tick_params(labelsize=7.5)
+    ax2.grid(True, alpha=0.3)
+    ax2.legend(loc="center right", fontsize=7, ncol=1, framealpha=0.85)
+    return _result("acoustic_schedule", 0, fig, (ax1, ax2), lines)
+
+
+def time_split_chart(seconds: Mapping[str, float], labels: Mapping[str, str], detail=None) -> FigureResult:
+    """Horizontal bars of the wall seconds of each part of a run (a benchmark's split), with percentages."""
+    items = sorted(seconds.items(), key=lambda kv: kv[1])
+    total = sum(v for _, v in items) or 1.0
+    fig, (ax,) = _new_figure((PRINT_WIDTH_IN, 0.45 * len(items) + 1.0))
+    hatches = ("", "//", "..", "xx", "\\\\", "++")
+    bars = ax.barh(range(len(items)), [v for _, v in items], color="0.7", edgecolor="k", lw=0.6)
+    for k, (b, (key, v)) in enumerate(zip(bars, items)):
+        b.set_hatch(hatches[k % len(hatches)])
+        ax.text(v, k, f"  {v:.2f} s ({100 * v / total:.0f} %)", va="center", fontsize=7.5)
+    ax.set_yticks(range(len(items)), [labels.get(k, k) for k, _ in items], fontsize=7.5)
+    ax.set_xlabel("wall time [s]", fontsize=8)
+    ax.set_xlim(0, max(v for _, v in items) * 1.35)
+    ax.tick_params(labelsize=7.5)
+    ax.grid(True, axis="x", alpha=0.3)
+    return _result("time_split", 0, fig, (ax,), {k: b for (k, _), b in zip(items, bars)})
