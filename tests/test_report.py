@@ -1,10 +1,13 @@
 """The PDF report (study.analysis.report): built from a small stored run in a temporary reports folder.
 
 A session fixture runs the paper scenario for a few seconds (so that every metric, obstacle force and
-figure exists) and stores it in the layout of ``make reproduce``, beside a fake study folder written
-as the [studies] contract describes. The report is then built into that folder and read back with
-pypdf: section titles, Table 1-8 headings, figure captions, the claims table, page count, bookmarks,
-and a second build giving the same text.
+figure exists) and stores it in the layout of ``make reproduce``, beside two fake study folders written
+as the study engine lays them out (a Morris screening and a grid with a boolean factor and a limit) and a
+benchmark file made stale on purpose (an old file time and another parameter digest). The report is
+built once into that folder (the session fixture ``built``) and read back with pypdf: the summary page
+(verdict, scoreboard), every claim's threshold with its unit, the departures, the stale input flagged,
+each study's answer naming every factor, section titles, Table 1-8 headings, figure captions, page
+count, bookmarks, and a second build giving the same text.
 """
 from __future__ import annotations
 
@@ -69,6 +72,45 @@ def write_fake_study(root):
                                                   "caption": "Morris mu_star of the arrival time per factor."}]))
 
 
+def write_grid_study(root):
+    """A grid study with a numeric, a boolean factor and a limit, as the engine stores it (quick tier)."""
+    s = root / "studies" / "grid_quick"
+    an = s / "analysis"
+    an.mkdir(parents=True)
+    factors = [{"name": "speed", "target": "scenario:trajectory.speed", "low": None, "high": None,
+                "values": [0.1, 0.4, 0.2], "unit": "m/s", "paper": 0.1},
+               {"name": "layer", "target": "scenario:object_environment", "low": None, "high": None,
+                "values": [False, True], "unit": "", "paper": False}]
+    summary = {"study": "grid_quick", "question": "At which speed does the clearance fall below 0.5 m?",
+               "design": "grid", "scenario": "paper", "duration": 5.0, "factors": factors,
+               "metrics": ["min_hull_obstacle_clearance"], "seeds": [1], "n_cases": 6, "n_done": 6, "n_failed": 0,
+               "completed": True, "expected_wall_time_s": 60.0, "wall_time_s": 42.0,
+               "limit": {"metric": "min_hull_obstacle_clearance", "below": 0.5, "along": "speed"},
+               "command": "python -m study sweep grid --quick", "provenance": {"git_commit": "abc"}}
+    (s / "summary.json").write_text(json.dumps(summary))
+    rows = [(0.1, False, 0.9), (0.2, False, 0.6), (0.4, False, 0.3), (0.1, True, 1.0), (0.2, True, 0.8),
+            (0.4, True, 0.7)]
+    (s / "results.csv").write_text("case_id,speed,layer,seed,min_hull_obstacle_clearance,status\n" + "".join(
+        f"c{i},{v},{b},1,{m},done\n" for i, (v, b, m) in enumerate(rows)))
+    (an / "indices.csv").write_text("metric,factor,statistic,value\n"
+                                    "min_hull_obstacle_clearance,speed limit (layer = False),first_below,0.4\n"
+                                    "min_hull_obstacle_clearance,speed limit (layer = True),first_below,nan\n")
+    (an / "figures.json").write_text("[]")
+
+
+def write_stale_bench(root):
+    """A benchmark file written long ago for other parameter tables: the report must flag it."""
+    import os
+    b = root / "bench"
+    b.mkdir(parents=True, exist_ok=True)
+    path = b / "scenario.json"
+    path.write_text(json.dumps({"rtf_full": 30.0, "cost_ratio": 4.0, "simulated_time": 120.0, "completed": True,
+                                "command": "python -m study bench --only scenario", "parameters_sha256": "0" * 64,
+                                "split_seconds": {"solver": 1.0, "agents": 3.0, "recording": 0.5}}))
+    os.utime(path, (946684800, 946684800))          # 2000-01-01: older than every source file
+    return path
+
+
 def use_reports(monkeypatch, root):
     """Point every reports path of study.paths at ``root`` (the report reads them at call time)."""
     monkeypatch.setattr(paths, "REPORTS_DIR", root)
@@ -82,6 +124,8 @@ def stored(tmp_path_factory, params):
     root = tmp_path_factory.mktemp("reports")
     metrics = write_paper_run(root, params)
     write_fake_study(root)
+    write_grid_study(root)
+    write_stale_bench(root)
     return root, metrics
 
 
@@ -101,6 +145,9 @@ def built(stored):
 
 
 def _flat(text: str) -> str:
+    """The text with its line breaks as spaces; a line break at a zero-width space (where a long
+    identifier may break, after '_', '.', '/' or ':') joins the two halves again."""
+    text = text.replace("\u200b\n", "").replace("\u200b", "")
     return " ".join(text.split())
 
 
@@ -109,23 +156,26 @@ def test_report_has_sections_tables_and_figure_captions(built):
     pdf, reader, pages, metrics = built
     assert pdf.name == "report.pdf" and pdf.is_file()
     text = _flat("\n".join(pages))
-    for title in ("Provenance of the paper run", "Contents", "The model", "Tables 1-8 of the paper",
-                  "Assumed and sourced values", "The scenario and the reproduced figures", "The claims of sec. 4.1",
-                  "Studies", "Limitations"):
+    for title in ("Verdict", "Scoreboard", "Contents", "The claims of sec. 4.1", "Departures from the paper",
+                  "Scenario and model", "Figures of the paper, reproduced", "Diagnostic figures",
+                  "Robustness and studies", "Limitations", "Performance", "Appendix A. Tables 1-8",
+                  "Appendix B. Assumed and sourced values", "Appendix C. Provenance", "Appendix D. Index"):
         assert title in text, f"section '{title}' missing from the report text"
     for n in range(1, 9):
         assert f"Table {n}:" in text, f"heading 'Table {n}' missing"
     for n in (5, 6, 7, 15, 16, 17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28):
         assert f"Fig. {n}. " in text, f"caption of Fig. {n} missing"
-    # provenance on the title page, from the stored run
+    # provenance: one line on page 1, in full in Appendix C, from the stored run
     pv = metrics["provenance"]
     first = _flat(pages[0])
+    assert f"package {pv['package_version']}" in first and f"Exudyn {pv['exudyn_version']}" in first, first
+    assert str(pv["parameters_sha256"])[:12] in first, "page 1 lacks the parameter digest"
     for key in ("package_version", "exudyn_version", "parameters_sha256"):
-        assert str(pv[key]) in first, f"title page lacks {key} = {pv[key]}"
-    assert "2026-12-15 06:00 UTC" in first, "the date must be the one stored with the run"
-    # the fake study: its question, factors and the generated sentence with numbers
+        assert str(pv[key]) in text, f"the report lacks {key} = {pv[key]}"
+    assert "2026-12-15 06:00 UTC" in text, "the date must be the one stored with the run"
+    # the fake study: its question and the answer with numbers
     assert "Which gain moves the arrival time most?" in text
-    assert "k_s is the most influential factor (mu_star = 12.5) and k_O the least (mu_star = 0.75)" in text
+    assert "For arrival_time, the factors by mu_star: k_s 12.5, k_O 0.75." in text
     # the bookmarks (outline)
     titles = []
 
@@ -137,6 +187,82 @@ def test_report_has_sections_tables_and_figure_captions(built):
                 titles.append(it.title)
     walk(reader.outline)
     assert any(t.startswith("Table 4:") for t in titles) and "Fig. 28" in titles, titles
+    # nothing internal printed: no issue tags, no notes files, no absolute build paths
+    for word in ("issue [", "devices.md", str(root_of(pdf)), "/work/"):
+        assert word not in text, f"internal word or path {word!r} in the report"
+
+
+def root_of(pdf):
+    return pdf.parent
+
+
+@pytest.mark.slow
+def test_page_one_has_the_verdict_and_the_scoreboard(built, params):
+    pdf, reader, pages, metrics = built
+    first = _flat(pages[0])
+    assert "Verdict" in first and "Scoreboard" in first, first[:400]
+    rows = claims.evaluate(metrics, params)
+    n_pass = sum(r.passed is True for r in rows)
+    assert f"{n_pass} of the {len(rows)} checked quantities of the sec. 4.1 claims hold" in first, first[:600]
+    # every scoreboard row on page 1: its value and its threshold with the unit
+    for r in rows:
+        assert report_mod.claim_value_text(r) in first, f"page 1 lacks the value of '{r.metric}'"
+        assert report_mod.threshold_text(r) in first, f"page 1 lacks the threshold of '{r.metric}'"
+    tight = report_mod.tightest([r for r in rows if r.passed is True])
+    assert tight and "tightest" in first, "the tightest rows must be flagged on page 1"
+    assert "Departures from the paper that matter" in first and "Provenance:" in first
+    assert "Key figure." in first
+
+
+@pytest.mark.slow
+def test_every_claim_threshold_is_printed_with_its_unit(built, params):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    units = ("m", "N", "rad", "m/s²", "m or rad", "(ratio)")
+    for r in claims.evaluate(metrics, params):
+        cell = report_mod.threshold_text(r)
+        assert any(cell.endswith(" " + u) for u in units), f"threshold of '{r.metric}' has no unit: {cell!r}"
+        assert cell in text, f"threshold {cell!r} of '{r.metric}' not in the report"
+
+
+@pytest.mark.slow
+def test_the_departures_section_names_each_departure_with_the_tables_values(built, params):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    k = next(i for i, pg in enumerate(pages) if "Departures from the paper" in pg and i > 0 and "Contents" not in pg)
+    section = _flat("\n".join(pages[k:k + 2]))
+    for d in report_mod.DEPARTURES:
+        assert d.title in section, f"departure '{d.title}' missing from the departures section"
+        assert _flat(report_mod.departure_package_text(d)) in text, f"the package's choice for '{d.title}'"
+    # the numbers come from the tables
+    assert f"h = {params.simulation.step:g} s" in section
+    assert f"every {params.network.exchange_period:g} s" in section or \
+        f"every {report_mod._param_value('network.csv:exchange_period')} s" in section
+
+
+@pytest.mark.slow
+def test_a_stale_input_is_dated_and_flagged(built):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    assert "2000-01-01 00:00 UTC" in text, "the stale benchmark's date is not printed"
+    assert "python -m study bench --only scenario" in text, "the command that made it is not printed"
+    k = text.index("benchmark scenario")
+    assert "STALE" in text[k:k + 600] and "parameter tables changed" in text[k:k + 600], text[k:k + 600]
+    assert "stored input(s) are older than the tables or code they describe" in _flat(pages[0])
+
+
+@pytest.mark.slow
+def test_each_stored_study_answers_with_every_factor_named(built):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    k = text.rindex("Study grid (quick tier)")         # the section, not its line in the contents
+    part = text[k:k + 4000]
+    answer = part[part.index("Answer:"):]
+    # the limit for every level of the other factor, the one outside the tested range said so
+    assert "layer = False: from speed = 0.4 m/s" in answer and "layer = True: not within the tested speed" in answer
+    # every factor named with the mean at each level, levels sorted by value (0.1, 0.2, 0.4)
+    assert "speed: 0.65 at 0.1 m/s, 0.7 at 0.2 m/s, 0.5 at 0.4 m/s" in answer, answer
+    assert "layer: 0.6 at false, 0.833 at true" in answer, answer
 
 
 @pytest.mark.slow
@@ -169,6 +295,8 @@ def test_claims_table_has_every_claim_with_a_value(built, params):
         cell = report_mod.claim_value_text(r)
         assert cell in text, f"value '{cell}' of claim '{r.claim}' not in the report"
     assert "not stored" not in text
+    # identifiers in table cells break only where the report lets them (after '_'), never inside a word
+    assert "max over pairs of max_inter_vehicle_distance_deviation" in text, "a metric name broken in its cell"
 
 
 @pytest.mark.slow
@@ -283,3 +411,12 @@ def test_the_report_pdf_follows_the_umask(built):
     pdf = built[0]
     mode = stat.S_IMODE(pdf.stat().st_mode)
     assert mode == 0o666 & ~current_umask(), f"{pdf.name} has mode {mode:04o} under umask {current_umask():04o}"
+
+
+def test_the_units_studies_print_are_those_the_metrics_carry(stored):
+    """study.analysis.metrics.METRIC_UNITS (the units on the study figures' axes) against metrics.json."""
+    from study.analysis.metrics import METRIC_UNITS
+    _root, metrics = stored
+    written = {k: v["unit"] for k, v in metrics.items() if k != "provenance"}
+    assert written == METRIC_UNITS, {k: (written.get(k), METRIC_UNITS.get(k)) for k in set(written) | set(METRIC_UNITS)
+                                     if written.get(k) != METRIC_UNITS.get(k)}

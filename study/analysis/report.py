@@ -2,16 +2,27 @@
 
 The report is built only from what is stored:
 
-* the paper run, ``reports/paper/`` (``metrics.json`` with its provenance, ``timeseries.csv``;
-  ``summary.json`` when the run wrote one), written by ``make reproduce``;
-* the studies, ``reports/studies/NAME/`` (``summary.json``, ``analysis/``), written by
-  ``make sweep`` and ``make analyze``;
+* the paper run, ``reports/paper/`` (``metrics.json`` with its provenance, ``timeseries.csv``,
+  ``network_log.csv``, ``summary.json``), written by ``make reproduce``;
+* the studies, ``reports/studies/NAME/`` and their quick tiers ``NAME_quick/`` (``summary.json``,
+  ``results.csv``, ``analysis/``), written by ``make sweep``, ``make analyze`` and ``make all``;
 * the step-size evidence, ``reports/stepcheck/summary.json``, and benchmarks, ``reports/bench/*.json``;
 * the parameter tables, ``params/*.csv``, and the scenario file named in the run's provenance.
 
-It never simulates. The figures of the paper are re-drawn by :mod:`study.analysis.figures` from the stored
-time series into SVG in a temporary folder and embedded as vectors; the study figures are embedded as
-stored (SVG when present, else PNG).
+It never simulates. The outline puts the answer first: page 1 is the summary (a three-sentence verdict
+computed from the stored metrics, the claims scoreboard with value, threshold and unit, margin and the
+tightest rows flagged, the key figure, the departures from the paper that matter, one line of
+provenance); then the claims of sec. 4.1 with the metrics outside them, the departures with their
+measured effects, the scenario and the model on one page, the reproduced Figs. 15-28 and the diagnostic
+figures (formation, clearances, estimation errors, the acoustic schedule, still frames of the swarm at
+each obstacle from :mod:`study.analysis.replay`), the studies (every shipped study in one table, a
+section per stored study with an answer naming every factor), limitations and performance; appendices
+hold Tables 1-8 with Figs. 5-7, the assumed values, the full provenance with every stored input dated
+and checked (:mod:`study.analysis.inputs`: a result older than the tables or code it describes is
+flagged STALE) and an index of the result files.
+
+Figures are drawn at the page's text width (:data:`study.analysis.figures.PRINT_WIDTH_IN`) and embedded
+at their natural size, so the font sizes drawn are the printed sizes (at least 7 pt).
 
 Libraries: fpdf2 writes the document (pure Python, maintained, tables that break across pages with
 repeated headings, outline bookmarks, a table-of-contents placeholder filled with page numbers, SVG
@@ -20,8 +31,9 @@ matplotlib's own data folder (full Unicode, so Greek letters and units print as 
 
 A missing input raises :class:`ReportInputError` naming each missing file and the command that makes
 it; the CLI exits with status 2 and no PDF is written. The PDF is written to a temporary file beside
-the target and renamed into place only when complete. Two builds from the same stored inputs give
-the same text: the date printed is the one stored with the run, never the clock.
+the target and renamed into place only when complete, with the mode of an ordinary file (0644 under
+umask 022). Two builds from the same stored inputs give the same text: the dates printed are those
+stored with the inputs (or their file times), never the clock.
 """
 from __future__ import annotations
 
@@ -128,13 +140,16 @@ class ReportInputError(RuntimeError):
 # reading what is stored
 # ----------------------------------------------------------------------------------------------
 def _rel(path: Path) -> str:
-    try:
-        return str(Path(path).resolve().relative_to(paths.PROJ_ROOT))
-    except ValueError:
+    """A path as printed: relative to the checkout, or 'reports/...' for an output folder elsewhere; never the
+    build machine's absolute path."""
+    p = Path(path).resolve()
+    for root, prefix in ((paths.PROJ_ROOT, ""), (paths.REPORTS_DIR.resolve(), "reports/"),
+                         (paths.PARAMS_DIR, "params/")):
         try:
-            return str(Path(path).resolve().relative_to(paths.REPORTS_DIR.resolve().parent))
+            return prefix + str(p.relative_to(root))
         except ValueError:
-            return str(path)
+            continue
+    return p.name
 
 
 def _read_json(path: Path, missing: list, command: str):
@@ -161,6 +176,17 @@ class StudyData:
     indices: list[dict] = field(default_factory=list)
     figures: list[dict] = field(default_factory=list)
     analysed: bool = False
+    results: object = None          #: results.csv as a DataFrame (None when not stored)
+
+    @property
+    def base(self) -> str:
+        """The shipped study this folder holds (its quick tier is ``NAME_quick``)."""
+        from study.sweeps.spec import QUICK_SUFFIX
+        return self.name[:-len(QUICK_SUFFIX)] if self.name.endswith(QUICK_SUFFIX) else self.name
+
+    @property
+    def tier(self) -> str:
+        return "quick" if self.base != self.name else "full"
 
 
 @dataclass
@@ -176,6 +202,8 @@ class ReportData:
     stepcheck: dict | None
     bench: dict
     inputs: list = field(default_factory=list)
+    network_log: object = None
+    dated: list = field(default_factory=list)     #: study.analysis.inputs.StoredInput per stored input
 
 
 def _first(d: dict, *keys, default=None):
@@ -210,6 +238,12 @@ def _read_studies(missing) -> list[StudyData]:
         if summary is None:
             continue
         sd = StudyData(name=str(summary.get("study", folder.name)), folder=folder, summary=summary)
+        if (folder / "results.csv").is_file():
+            import pandas as pd
+            try:
+                sd.results = pd.read_csv(folder / "results.csv")
+            except (OSError, ValueError) as exc:
+                missing.append((f"{_rel(folder / 'results.csv')} (unreadable: {exc})", f"make sweep STUDY={folder.name}"))
         an = folder / "analysis"
         ind = an / "indices.csv"
         if ind.is_file():
@@ -285,15 +319,60 @@ def gather() -> ReportData:
             b = _read_json(f, missing, "make bench")
             if b is not None:
                 bench[f.stem] = b
+    network_log = None
+    if (paper / "network_log.csv").is_file():
+        try:
+            network_log = pd.read_csv(paper / "network_log.csv")
+        except (OSError, ValueError):
+            network_log = None
     if missing:
         raise ReportInputError(missing)
     defs = sorted(p.stem for p in paths.STUDY_DEFS_DIR.glob("*.toml")) if paths.STUDY_DEFS_DIR.is_dir() else []
     inputs = [paper / "metrics.json", ts_path] + ([paper / "summary.json"] if summary else [])
     inputs += [s.folder / "summary.json" for s in studies] + ([sc_path] if stepcheck else [])
     inputs += [paths.BENCH_DIR / f"{k}.json" for k in bench]
-    return ReportData(metrics=metrics, provenance=prov, summary=summary, timeseries=timeseries, scenario=scenario,
+    data = ReportData(metrics=metrics, provenance=prov, summary=summary, timeseries=timeseries, scenario=scenario,
                       parameters=parameters, studies=studies, study_defs=defs, stepcheck=stepcheck, bench=bench,
-                      inputs=inputs)
+                      inputs=inputs, network_log=network_log)
+    data.dated = date_inputs(data)
+    return data
+
+
+def date_inputs(data: ReportData) -> list:
+    """Every stored input dated, with its command, and checked against today's tables and code."""
+    from study.analysis import inputs as inp
+    now = data.parameters.digest() if data.parameters is not None else None
+    out = []
+    paper = paths.PAPER_DIR
+    cmd = (data.summary or {}).get("command")
+    digest = data.provenance.get("parameters_sha256")
+    out.append(inp.check("paper run", "paper run: metrics", paper / "metrics.json", cmd, digest, now))
+    out.append(inp.check("paper run", "paper run: time series", paper / "timeseries.csv", cmd, digest, now))
+    if data.stepcheck:
+        st = data.stepcheck
+        out.append(inp.check("step check", "step check", paths.STEPCHECK_DIR / "summary.json", st.get("command"),
+                             (st.get("provenance") or {}).get("parameters_sha256"), now))
+    for name, b in data.bench.items():
+        out.append(inp.check("benchmark", f"benchmark {name}", paths.BENCH_DIR / f"{name}.json", b.get("command"),
+                             b.get("parameters_sha256") or (b.get("provenance") or {}).get("parameters_sha256"), now))
+    for s in data.studies:
+        sm = s.summary
+        pv = sm.get("provenance") or {}
+        fn = bool(pv.get("function")) or not pv.get("parameters_sha256")
+        out.append(inp.check("study results", f"study {s.name}: results", s.folder / "summary.json",
+                             sm.get("command"), pv.get("parameters_sha256"), None if fn else now))
+        ind = s.folder / "analysis" / "indices.csv"
+        if ind.is_file():
+            made = {}
+            try:
+                made = json.loads((s.folder / "analysis" / "analysis.json").read_text())
+            except (OSError, ValueError):
+                pass
+            rec = inp.check("study analysis", f"study {s.name}: analysis", ind, made.get("command"), None, None)
+            if ind.stat().st_mtime < (s.folder / "summary.json").stat().st_mtime:
+                rec.stale.append("the study's results were written after its analysis")
+            out.append(rec)
+    return out
 
 
 # ----------------------------------------------------------------------------------------------
@@ -459,20 +538,24 @@ def _figure_sentence(number: int, metrics: dict) -> str:
     return FIGURE_SENTENCES[number].format(**fields)
 
 
-def draw_paper_figures(data: ReportData, folder: Path) -> list[dict]:
-    """Re-draw the paper's figures from the stored time series into SVG files in ``folder``."""
+def draw_paper_figures(data: ReportData, folder: Path, numbers=None) -> list[dict]:
+    """Re-draw the paper's figures (those numbered in ``numbers``, default all) from the stored time series
+    into SVG files in ``folder``."""
     from study.analysis import figures as fig_mod
     df, sc, p = data.timeseries, data.scenario, data.parameters
-    makers = [lambda: fig_mod.fig05_vehicle_vehicle(p), lambda: fig_mod.fig06_vehicle_object(p),
-              lambda: fig_mod.fig07_vehicle_environment(p), lambda: fig_mod.fig15_initial_conditions(df, sc, p),
-              lambda: fig_mod.fig16_initial_zoom(df, sc, p)]
-    makers += [(lambda k=k: fig_mod.fig17_20_vehicle_motion(df, k)) for k in (1, 2, 3, 4) if f"v{k}_x" in df.columns]
-    makers.append(lambda: fig_mod.fig21_total_force(df))
-    makers += [(lambda name=name: fig_mod.fig22_26_force(df, name)) for name in fig_mod.FORCE_FIGURES
-               if f"v1_f_{name}_x" in df.columns]
-    makers += [lambda: fig_mod.fig27_trajectories_3d(df, sc, p), lambda: fig_mod.fig28_trajectories_xy(df, sc, p)]
+    makers = [(5, lambda: fig_mod.fig05_vehicle_vehicle(p)), (6, lambda: fig_mod.fig06_vehicle_object(p)),
+              (7, lambda: fig_mod.fig07_vehicle_environment(p)), (15, lambda: fig_mod.fig15_initial_conditions(df, sc, p)),
+              (16, lambda: fig_mod.fig16_initial_zoom(df, sc, p))]
+    makers += [(16 + k, lambda k=k: fig_mod.fig17_20_vehicle_motion(df, k)) for k in (1, 2, 3, 4)
+               if f"v{k}_x" in df.columns]
+    makers.append((21, lambda: fig_mod.fig21_total_force(df)))
+    makers += [(fig_mod.FORCE_FIGURES[name][0], lambda name=name: fig_mod.fig22_26_force(df, name))
+               for name in fig_mod.FORCE_FIGURES if f"v1_f_{name}_x" in df.columns]
+    makers += [(27, lambda: fig_mod.fig27_trajectories_3d(df, sc, p)), (28, lambda: fig_mod.fig28_trajectories_xy(df, sc, p))]
     out = []
-    for make in makers:
+    for number, make in makers:
+        if numbers is not None and number not in numbers:
+            continue
         res = make()
         title = res.title
         title = _plain(re.sub(r"^Fig\.\s*\d+\s*:\s*", "", title).strip())
@@ -539,11 +622,14 @@ def _svg_size(path: Path) -> tuple[float, float]:
 
 
 def _image_size(path: Path) -> tuple[float, float]:
+    """Natural size of an image in mm: an SVG's size in pt, a PNG's pixels at its stored resolution."""
     if path.suffix == ".svg":
-        return _svg_size(path)
+        w, h = _svg_size(path)
+        return w * 25.4 / 72.0, h * 25.4 / 72.0
     from PIL import Image
     with Image.open(path) as im:
-        return float(im.width), float(im.height)
+        dpi = float((im.info.get("dpi") or (100.0, 100.0))[0]) or 100.0
+        return im.width / dpi * 25.4, im.height / dpi * 25.4
 
 
 # ----------------------------------------------------------------------------------------------
@@ -598,6 +684,8 @@ class _Doc:
         self.pdf = pdf
         self.section_no = 0
         self.sub_no = 0
+        #: the headings (not the figure and table bookmarks) listed in the contents
+        self.toc_names: set[str] = set()
 
     # -- text ---------------------------------------------------------------------------
     def heading(self, text: str, level: int = 0, new_page: bool = False, numbered: bool = True):
@@ -612,11 +700,13 @@ class _Doc:
                 self.sub_no = 0
                 text = f"{self.section_no} {text}"
             pdf.start_section(text, level=0)
+            self.toc_names.add(text)
             pdf.set_font("dejavu", "B", 15)
             pdf.multi_cell(0, 8, text, new_x="LMARGIN", new_y="NEXT")
             pdf.ln(2)
         else:
             pdf.start_section(text, level=level)
+            self.toc_names.add(text)
             pdf.set_font("dejavu", "B", 11.5 if level == 1 else 10)
             pdf.ln(2)
             pdf.multi_cell(0, 6, text, new_x="LMARGIN", new_y="NEXT")
@@ -635,10 +725,10 @@ class _Doc:
 
     # -- tables -------------------------------------------------------------------------
     def table(self, caption: str | None, header: list[str], rows: list[list], widths: tuple, size: float = 8,
-              bookmark: str | None = None, level: int = 1, align=None):
+              bookmark: str | None = None, level: int = 1, align=None, keep: bool = True, compact: bool = False):
         from fpdf.fonts import FontFace
         pdf = self.pdf
-        if pdf.will_page_break(40):               # keep the caption with the heading row and a few rows
+        if keep and pdf.will_page_break(40):      # keep the caption with the heading row and a few rows
             pdf.add_page()
         if bookmark:
             pdf.start_section(bookmark, level=level)
@@ -648,8 +738,9 @@ class _Doc:
             pdf.ln(1)
         pdf.set_font("dejavu", "", size)
         heading = FontFace(emphasis="BOLD", fill_color=(225, 230, 238))
-        with pdf.table(col_widths=widths, width=pdf.epw, headings_style=heading, line_height=size * 0.52,
-                       text_align=align or "LEFT", repeat_headings=1, padding=(0.8, 1.2),
+        with pdf.table(col_widths=widths, width=pdf.epw, headings_style=heading,
+                       line_height=size * (0.42 if compact else 0.52), text_align=align or "LEFT", repeat_headings=1,
+                       padding=(0.35, 1.0) if compact else (0.8, 1.2),
                        first_row_as_headings=True, borders_layout="SINGLE_TOP_LINE",
                        cell_fill_color=(246, 247, 250), cell_fill_mode="ROWS") as t:
             r = t.row()
@@ -658,7 +749,7 @@ class _Doc:
             for row in rows:
                 r = t.row()
                 for c in row:
-                    r.cell("" if c is None else str(c))
+                    r.cell(breakable("" if c is None else str(c)))
         pdf.ln(3)
         pdf.set_font("dejavu", "", 9.5)
 
@@ -667,7 +758,8 @@ class _Doc:
                max_height: float = 200.0):
         pdf = self.pdf
         w_pt, h_pt = _image_size(path)
-        w = min(pdf.epw, max_width or pdf.epw)
+        # at its natural size (fonts print at the size they were drawn), shrunk only to fit the page
+        w = min(pdf.epw, max_width or pdf.epw, w_pt)
         h = w * h_pt / w_pt
         if h > max_height:
             h = max_height
@@ -680,7 +772,7 @@ class _Doc:
         if pdf.will_page_break(h + cap_h):
             pdf.add_page()
         if bookmark:
-            pdf.start_section(bookmark, level=2)
+            pdf.start_section(bookmark, level=1)
         x = pdf.l_margin + (pdf.epw - w) / 2
         pdf.image(str(path), x=x, y=pdf.get_y(), w=w, h=h)
         pdf.set_y(pdf.get_y() + h + 1.5)
@@ -688,13 +780,25 @@ class _Doc:
         pdf.ln(2)
 
 
-def _render_toc(pdf, outline):
+_ZWSP = "\u200b"
+
+
+def breakable(text: str) -> str:
+    """Let a long identifier break only after '_', '.', '/' or ':' (a zero-width space there), never inside a
+    word: fpdf2 otherwise cuts a token that is wider than its cell at any letter."""
+    def fix(m):
+        return re.sub(r"([_./:])(?=\w)", "\\1" + _ZWSP, m.group(0))
+    return re.sub(r"\S{13,}", fix, text)
+
+
+def _render_toc(pdf, outline, names=None):
+    """The contents: the numbered sections and their sub-headings (``names``), with page numbers."""
     pdf.set_x(pdf.l_margin)
     pdf.set_font("dejavu", "B", 15)
     pdf.cell(0, 10, "Contents", new_x="LMARGIN", new_y="NEXT")
     pdf.ln(2)
     for s in outline:
-        if s.level > 1:
+        if s.level > 1 or (names is not None and s.level == 1 and s.name not in names):
             continue
         size = 10 if s.level == 0 else 9
         pdf.set_font("dejavu", "B" if s.level == 0 else "", size)
@@ -717,109 +821,8 @@ def _parse_date(text: str) -> _dt.datetime | None:
     return _dt.datetime(y, mo, d, h, mi, tzinfo=_dt.timezone.utc)
 
 
-# ----------------------------------------------------------------------------------------------
-# sections
-# ----------------------------------------------------------------------------------------------
-def _title_page(doc: _Doc, data: ReportData, date: str, current_digest: str):
-    pdf = doc.pdf
-    pdf.add_page()
-    pdf.start_section("Provenance", level=0)
-    pdf.ln(18)
-    pdf.set_font("dejavu", "B", 20)
-    pdf.multi_cell(0, 10, "Cooperative transport by four I-AUVs", align="C", new_x="LMARGIN", new_y="NEXT")
-    pdf.set_font("dejavu", "", 12)
-    pdf.multi_cell(0, 7, "Technical report of the iauv-coop reproduction on the Exudyn multibody engine",
-                   align="C", new_x="LMARGIN", new_y="NEXT")
-    pdf.ln(4)
-    pdf.set_font("dejavu", "I", 9.5)
-    pdf.multi_cell(0, 5, "Reproduces and extends: Conti, Meli, Ridolfi, Allotta, An innovative decentralized "
-                   "strategy for I-AUVs cooperative manipulation tasks, Robotics and Autonomous Systems (2015), "
-                   "doi:10.1016/j.robot.2015.06.006", align="C", new_x="LMARGIN", new_y="NEXT")
-    pdf.ln(10)
-    pv = data.provenance
-    rows = [["package version", pv.get("package_version", "-")],
-            ["git commit", pv.get("git_commit", "-")],
-            ["Exudyn version", pv.get("exudyn_version", "-")],
-            ["parameter digest (sha256)", pv.get("parameters_sha256", "-")],
-            ["scenario", f"{pv.get('scenario', '-')} ({pv.get('scenario_file', '-')})"],
-            ["seed", pv.get("seed", "-")],
-            ["estimation, noise", f"{pv.get('estimation', '-')}, {pv.get('noise', '-')}"],
-            ["date of the run", date]]
-    doc.table("Provenance of the paper run", ["item", "value"], rows, (45, 125), size=8.5)
-    if current_digest != pv.get("parameters_sha256"):
-        doc.para(f"Warning: the parameter tables in params/ now have digest {current_digest}, not the digest "
-                 "stored with the run. The tables below are today's; the results are those of the stored run.",
-                 style="B")
-    runs = []
-    sim = _first(pv, "simulated_time_s", "simulated_time")
-    wall = _first(pv, "wall_time_s", "wall_time")
-    failure = _first(pv, "failure")
-    runs.append(["paper run", _rel(paths.PAPER_DIR), _fmt(sim), _fmt(wall),
-                 "completed" if failure is None else f"stopped: {failure}"])
-    for s in data.studies:
-        sm = s.summary
-        dur = sm.get("duration")
-        n_done = sm.get("n_done")
-        simt = (dur * n_done) if isinstance(dur, (int, float)) and isinstance(n_done, int) else None
-        runs.append([f"study {s.name}", _rel(s.folder), _fmt(simt), _fmt(sm.get("wall_time_s")),
-                     f"{'completed' if sm.get('completed') else 'incomplete'}, {sm.get('n_done', '-')}/"
-                     f"{sm.get('n_cases', '-')} cases, {sm.get('n_failed', 0)} failed"])
-    if data.stepcheck:
-        st = data.stepcheck
-        steps = st.get("steps") or []
-        simt = (st.get("duration") or 0) * len(steps) if st.get("duration") else None
-        runs.append(["step-size check", _rel(paths.STEPCHECK_DIR), _fmt(simt),
-                     _fmt(_first(st, "wall_time_s", "wall_time")), "completed" if st.get("completed") else "incomplete"])
-    for name, b in data.bench.items():
-        runs.append([f"benchmark {name}", _rel(paths.BENCH_DIR / f"{name}.json"),
-                     _fmt(_first(b, "simulated", "duration", "simulated_time")), _fmt(_first(b, "wall", "wall_time")),
-                     "stored"])
-    doc.table("Stored runs", ["run", "folder", "simulated [s]", "wall [s]", "status"], runs, (30, 45, 22, 20, 53),
-              size=8)
-
-
-def _model_section(doc: _Doc, data: ReportData, figdir: Path):
-    from study.analysis.metrics import n_vehicles
-    p = data.parameters
-    n = n_vehicles(data.timeseries)
-    c = model_counts(p, n)
-    doc.heading("The model")
-    doc.para(f"The swarm has {n} I-AUVs. Each is a rigid vehicle ({int(p.vehicle.dof)} DOF, hull "
-             f"{p.vehicle.length:g} x {p.vehicle.breadth:g} x {p.vehicle.height:g} m, Table 5) carrying a "
-             f"{c['links'] // n}-link arm (Tables 6-7) whose end-effector is welded to the shared object (Table 8). "
-             f"Counted from the tables: {c['bodies']} rigid bodies ({c['vehicles']} vehicles, {c['links']} links, "
-             f"1 object), {c['revolute_joints']} revolute joints and {c['grasps']} rigid grasps; "
-             f"{c['coordinates']} coordinates minus {c['constraints']} constraints leave {c['dof']} degrees of "
-             f"freedom (check: {int(p.vehicle.dof)} x {c['bodies']} - 5 x {c['revolute_joints']} - 6 x "
-             f"{c['grasps']} = {c['dof_check']}).")
-    fig = schematic_figure(data.timeseries, data.scenario, p)
-    path = figdir / "schematic.svg"
-    fig.savefig(path, format="svg")
-    inline_svg_uses(path)
-    doc.figure(path, "Fig. M1. Schematic of the swarm and the object at t = 0, drawn from the stored initial "
-               "configuration and the tables; vehicle numbers at the hull centres.", max_height=95)
-    sim = p.simulation
-    ctrl_dt = p.control.dt
-    steps = [[k.replace("_", " "), v] for k, v in SOLVER.items()]
-    steps += [["step h", f"{sim.step:g} s (simulation.csv); {round(ctrl_dt / sim.step):d} steps per control "
-               f"period of {ctrl_dt:g} s"], ["spectral radius", f"{sim.spectral_radius:g} (simulation.csv)"]]
-    doc.table("Solver", ["item", "setting"], steps, (35, 135), size=8)
-    st = data.stepcheck
-    if st:
-        diffs = st.get("max_position_difference_m") or {}
-        verdict = "passed" if st.get("passed") else "did not pass"
-        doc.para(f"Step evidence (reports/stepcheck/summary.json, `{st.get('command', '-')}`): the run at steps "
-                 f"{', '.join(_fmt(x) for x in st.get('steps', []))} s over {_fmt(st.get('duration'))} s "
-                 f"{verdict}; largest position differences to the run at h: "
-                 + ", ".join(f"{k}: {_fmt(v)} m" for k, v in diffs.items())
-                 + f"; metrics within their test tolerances: {_fmt(st.get('metrics_within_tolerance'))}.")
-    else:
-        doc.para("Step evidence: none stored. `make stepcheck` (python -m study stepcheck: the paper scenario at "
-                 "h, h/2 and h/4) writes reports/stepcheck/summary.json; rebuild the report after running it.")
-
 
 def _paper_tables(doc: _Doc, data: ReportData):
-    doc.heading("Tables 1-8 of the paper", new_page=True)
     doc.para("Tables 1-3 and 5-8 are typeset from params/ with the values as printed in the paper; Table 4 from "
              "params/table4_distance_vectors.csv, its rates read from the parameter tables and every function "
              "named in it checked to exist in the package.")
@@ -864,87 +867,9 @@ def _status(source: str) -> str:
     return "datasheet / literature"
 
 
-def _assumed_tables(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
-    """Typeset every non-paper table; return (file, rows, assumed rows, assumed symbols) per table."""
-    doc.heading("Assumed and sourced values", new_page=True)
-    doc.para("Every number the paper does not give lives in these tables with its source. Rows marked "
-             "'assumed' carry the reason for the value chosen; the others cite the paper's text or a datasheet.")
-    paper_files = {f for f, _ in PAPER_TABLES.values()}
-    summary = []
-    for path in sorted(paths.PARAMS_DIR.glob("*.csv")):
-        if path.name in paper_files:
-            continue
-        rows = read_csv_table(path)
-        if not rows:
-            continue
-        if "symbol" not in rows[0]:                       # e.g. hydro_overrides.csv: its own columns
-            keys = list(rows[0])
-            doc.table(f"{path.name}", keys, [[r[k] for k in keys] for r in rows],
-                      tuple([170 / len(keys)] * len(keys)), size=7, bookmark=path.name)
-            continue
-        body = []
-        assumed = []
-        for r in rows:
-            st = _status(r["source"])
-            if st == "assumed":
-                assumed.append(r["symbol"])
-            src = re.sub(r"^assumed:\s*", "", r["source"].strip()) if st == "assumed" else r["source"]
-            body.append([r["symbol"], r["value"], r["unit"], st, src])
-        doc.table(f"params/{path.name}: {len(assumed)} of {len(rows)} rows assumed",
-                  ["symbol", "value", "unit", "status", "source or reason"], body, (31, 15, 16, 17, 91), size=7,
-                  bookmark=path.name)
-        summary.append((path.name, len(rows), len(assumed), assumed))
-    return summary
-
-
-def _scenario_section(doc: _Doc, data: ReportData, figdir: Path):
-    sc = data.scenario
-    doc.heading("The scenario and the reproduced figures", new_page=True)
-    doc.para(f"Scenario '{sc.name}' ({_rel(sc.path)}): {sc.description}.")
-    tr = sc.trajectory
-    rows = [["duration", f"{sc.duration:g} s"], ["seed", str(sc.seed)],
-            ["estimation, noise", f"{sc.estimation}, {sc.noise}"],
-            ["object start", f"{[float(x) for x in sc.object_position]} m, yaw "
-                             f"{sc.object_yaw:g} rad"],
-            ["desired path G_d", f"from {list(map(float, tr.start))} to {list(map(float, tr.end))} m at "
-                                 f"{tr.speed:g} m/s from t = {tr.t_start:g} s"],
-            ["surface vehicle offset", f"{list(map(float, sc.surface_offset))} m"]]
-    for k, o in enumerate(sc.obstacles, start=1):
-        rows.append([f"obstacle {k}", f"sphere at {list(map(float, o.centre))} m, radius {o.radius:g} m"])
-    doc.table("Scenario", ["item", "value"], rows, (40, 130), size=8)
-    doc.heading("Reproduced figures", level=1)
-    doc.para("Every figure below is drawn by study/analysis/figures.py from the stored time series of the paper run and "
-             "embedded as vector graphics; the figure numbers are the paper's.")
-    for f in draw_paper_figures(data, figdir):
-        n = f["number"]
-        doc.figure(f["path"], f"Fig. {n}. {f['title']}. {f['sentence']}", bookmark=f"Fig. {n}", max_height=185)
-
-
-def _claims_section(doc: _Doc, data: ReportData) -> list:
-    doc.heading("The claims of sec. 4.1", new_page=True)
-    rows = claims_mod.evaluate(data.metrics, data.parameters)
-    n_pass = sum(r.passed is True for r in rows)
-    doc.para(f"Each row compares a metric of reports/paper/metrics.json with its threshold, by the code of "
-             f"study/analysis/claims.py that tests/test_paper.py also asserts. {n_pass} of {len(rows)} rows pass.")
-    body = [[r.claim, r.metric, claim_value_text(r) if r.value is not None else "not stored",
-             f"{r.comparison} {_fmt(r.threshold, 4)}" if r.threshold is not None else "-", r.status] for r in rows]
-    doc.table("Claims, metrics and thresholds", ["claim", "metric", "value", "threshold", "result"], body,
-              (52, 56, 24, 22, 16), size=7.2, bookmark="Claims table")
-    seen = []
-    lines = []
-    for r in rows:
-        if r.group in seen:
-            continue
-        seen.append(r.group)
-        lines.append(f"- {r.claim} Threshold: {r.basis}.")
-    doc.heading("Why these thresholds", level=1)
-    doc.para("\n".join(lines), size=8)
-    return rows
-
-
 def claim_value_text(row) -> str:
     """The value cell of a claims-table row: number and unit (no unit for dimensionless ratios)."""
-    unit = "" if row.unit == "1" else f" {row.unit}"
+    unit = "" if row.unit == "1" else f" {row.unit.replace('^2', '²')}"
     return f"{_fmt(row.value, 4)}{unit}"
 
 
@@ -985,77 +910,715 @@ def study_findings(indices: list[dict]) -> list[str]:
     return out
 
 
-def _studies_section(doc: _Doc, data: ReportData):
-    doc.heading("Studies", new_page=True)
-    if not data.studies:
-        defs = f" Study definitions in params/studies/: {', '.join(data.study_defs)}." if data.study_defs else ""
-        doc.para(f"No study is stored under reports/studies/. Run `{_STUDY_CMD}`, then rebuild the report.{defs}")
-        return
-    for s in data.studies:
-        sm = s.summary
-        doc.heading(f"Study {s.name}", level=1)
-        doc.para(f"Question: {sm.get('question', '-')}")
-        doc.para(f"Design: {sm.get('design', '-')}; scenario {sm.get('scenario', '-')}, "
-                 f"{_fmt(sm.get('duration'))} s per case; {sm.get('n_done', '-')} of {sm.get('n_cases', '-')} "
-                 f"cases done, {sm.get('n_failed', 0)} failed; seeds {sm.get('seeds', '-')}; wall time "
-                 f"{_fmt(sm.get('wall_time_s'))} s (expected {_fmt(sm.get('expected_wall_time_s'))} s). "
-                 f"Command: `{sm.get('command', '-')}`." + ("" if sm.get("completed") else
-                                                             " The study is not complete."))
-        facs = [[f.get("name", "-"), f.get("target", "-"), _fmt(f.get("low")), _fmt(f.get("high")),
-                 ", ".join(_fmt(v) for v in f["values"]) if f.get("values") else "-", f.get("unit", "")]
-                for f in sm.get("factors", [])]
-        doc.table(f"Factors of study {s.name}", ["factor", "target", "low", "high", "values", "unit"], facs,
-                  (30, 52, 18, 18, 32, 20), size=7.5)
-        if not s.analysed:
-            doc.para(f"Not analysed yet: run `make analyze STUDY={s.folder.name}`, then rebuild the report.")
+# ----------------------------------------------------------------------------------------------
+# the claims: short names, thresholds with units, margins
+# ----------------------------------------------------------------------------------------------
+#: Short names of the claim groups for the scoreboard (the full statement is in the claims section).
+CLAIM_SHORT = {
+    "final_sphere": "every vehicle ends inside the sphere R",
+    "formation": "formation kept (distance deviation)",
+    "collision_force": "collision force nearly zero",
+    "workspace_force": "workspace force zero",
+    "arm_collision_force": "arm-collision force zero",
+    "swarm_largest": "swarm force the largest share",
+    "polygon_constant": "polygon force nearly constant (CV)",
+    "obstacle_bend": "obstacle bends the path",
+    "obstacle_vehicles": "hulls clear of the obstacle",
+    "obstacle_object": "object clear of the obstacle",
+    "smooth_acceleration": "smooth: acceleration (from t_start)",
+    "smooth_attitude": "smooth: roll and pitch",
+    "grasps_hold": "rigid grasps hold",
+    "neighbour_estimation": "neighbour vectors estimated",
+    "world_estimation": "world position estimated",
+}
+
+#: Which figure shows each claim (the paper's numbering; D-figures are the diagnostics of this report).
+CLAIM_FIGURE = {
+    "final_sphere": "Fig. 28", "formation": "Fig. D1", "collision_force": "Fig. 24", "workspace_force": "Fig. 21",
+    "arm_collision_force": "Fig. 21", "swarm_largest": "Figs. 21-22", "polygon_constant": "Fig. 23",
+    "obstacle_bend": "Figs. 27-28", "obstacle_vehicles": "Fig. D2", "obstacle_object": "Fig. D2",
+    "smooth_acceleration": "Figs. 17-20", "smooth_attitude": "Figs. 17-20", "grasps_hold": "-",
+    "neighbour_estimation": "Fig. D3", "world_estimation": "Fig. D3",
+}
+
+
+def unit_text(unit: str) -> str:
+    """A unit as printed beside a number: '1' (dimensionless) becomes '(ratio)', 'm/s^2' 'm/s²'."""
+    return "(ratio)" if unit in ("1", "") else unit.replace("^2", "²")
+
+
+def threshold_text(row) -> str:
+    """The threshold cell: comparison, number and unit, e.g. '<= 5 m', '> 0 m', '< 0.1 (ratio)'."""
+    if row.threshold is None:
+        return "-"
+    return f"{row.comparison} {_fmt(row.threshold, 4)} {unit_text(row.unit)}"
+
+
+def _row_label(row) -> str:
+    m = re.search(r"obstacle(\d+)", row.metric)
+    short = CLAIM_SHORT.get(row.group, row.group)
+    if row.group == "neighbour_estimation":
+        short += " (rms)" if "rms" in row.metric else " (max)"
+    return short + (f", obstacle {m.group(1)}" if m else "")
+
+
+def margin(row) -> tuple[float | None, float | None]:
+    """(margin in the claim's unit, margin relative to the threshold) of a claims row.
+
+    Positive when the claim holds: threshold - value for < and <=, value - threshold for >; an exact
+    equality claim has margin 0 when it holds. The relative margin is None for a threshold of 0.
+    """
+    if row.value is None or row.threshold is None or not math.isfinite(row.value):
+        return None, None
+    if row.comparison in ("<", "<="):
+        m = row.threshold - row.value
+    elif row.comparison in (">", ">="):
+        m = row.value - row.threshold
+    else:
+        m = -abs(row.value - row.threshold)
+    rel = m / abs(row.threshold) if row.threshold != 0 else None
+    return m, rel
+
+
+def tightest(rows, k: int = 3) -> list:
+    """The ``k`` rows with the smallest relative margin (claims with a non-zero threshold)."""
+    ranked = sorted((r for r in rows if margin(r)[1] is not None), key=lambda r: margin(r)[1])
+    return ranked[:k]
+
+
+def _margin_text(row) -> str:
+    m, rel = margin(row)
+    if m is None:
+        return "-"
+    if row.comparison == "==":
+        return "exact" if m == 0 else f"off by {_fmt(-m)} {unit_text(row.unit)}"
+    return f"{_fmt(m, 3)} {unit_text(row.unit)}" + (f" ({rel * 100:.0f} %)" if rel is not None else "")
+
+
+def verdict(rows, data: ReportData) -> list[str]:
+    """The three sentences of the summary, computed from the stored metrics and inputs."""
+    pv = data.provenance
+    n, n_pass = len(rows), sum(r.passed is True for r in rows)
+    bad = [r for r in rows if r.passed is not True]
+    sim = _first(pv, "simulated_time_s", "simulated_time")
+    s1 = (f"On the stored paper run ({_fmt(sim)} s simulated, seed {pv.get('seed', '-')}, "
+          f"{pv.get('estimation', '-')} estimation), {n_pass} of the {n} checked quantities of the sec. 4.1 claims hold"
+          + ("." if not bad else "; " + ", ".join(f"'{_row_label(r)}' does not ({claim_value_text(r)} against "
+                                                 f"{threshold_text(r)})" if r.value is not None else
+                                                 f"'{_row_label(r)}' could not be evaluated" for r in bad) + "."))
+    tight = tightest([r for r in rows if r.passed is True])
+    s2 = ("The tightest margins are " + "; ".join(
+        f"{_row_label(r)}: {claim_value_text(r)} against {threshold_text(r)} ({margin(r)[1] * 100:.0f} % margin)"
+        for r in tight) + ".") if tight else "No claim with a non-zero threshold passed."
+    stale = [d for d in data.dated if d.is_stale]
+    shipped = len(data.study_defs)
+    stored = sorted({s.base for s in data.studies if s.base in data.study_defs})
+    s3 = (f"The paper states its results in words only, so every threshold here is this package's reading of a "
+          f"sentence; {len(DEPARTURES)} departures from the paper's set-up bear on these results (below), "
+          f"{len(stored)} of the {shipped} shipped studies are stored"
+          + (f", and {len(stale)} stored input(s) are older than the tables or code they describe" if stale else
+             ", and every stored input is newer than the tables and code it describes") + ".")
+    return [s1, s2, s3]
+
+
+# ----------------------------------------------------------------------------------------------
+# departures from the paper
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Departure:
+    """A choice of the package that departs from the paper's set-up and decides results."""
+    key: str
+    title: str
+    paper: str          #: what the paper says (own words, section)
+    refs: tuple         #: "file.csv:symbol" rows holding the package's choice (value and reason)
+    package: str        #: what the package does, in words ({file.csv:symbol} fields filled from the tables)
+    short: str = ""     #: one line for the summary page, paper -> package (fields as in ``package``)
+
+
+DEPARTURES = (
+    Departure("object", "Object construction", "a negatively buoyant object of non-hydrodynamic shape, mass and "
+              "inertia not given (sec. 3.1, Table 8 gives only its size)", ("object_mass_properties.csv:construction",),
+              "the open-frame reading (construction = {object_mass_properties.csv:construction}; 1 = closed box): "
+              "the closed box broke the avoidance claim",
+              "mass not given in the paper; an open frame here, since the closed box broke the avoidance claim"),
+    Departure("sonar", "Obstacle sensor", "an echosounder (multibeam) gives the vector to the obstacle (sec. 2.2, "
+              "3.3.4)", ("sensors.csv:echo_fov_half_angle", "sensors.csv:echo_scan_period"),
+              "a mechanically scanning sonar head: half-angle {sensors.csv:echo_fov_half_angle} deg, one revolution "
+              "every {sensors.csv:echo_scan_period} s",
+              "the paper's echosounder becomes a scanning sonar, one sweep every {sensors.csv:echo_scan_period} s"),
+    Departure("feedforward", "Weight feed-forward", "the control law has the potentials only (sec. 2.1)",
+              ("control.csv:weight_compensation",),
+              "the object's weight in water is compensated by feed-forward (factor "
+              "{control.csv:weight_compensation}); the object is partly known a priori",
+              "the object's weight in water is fed forward (the paper's law has the potentials only)"),
+    Departure("obstacle_distance", "Obstacle distance", "Table 4 row IV: vehicle to the obstacle centre",
+              ("table4_distance_vectors.csv:IV",), "vehicle to the nearest point of the obstacle's surface "
+              "(what a sonar measures), so d_O counts from the surface",
+              "measured to the obstacle's surface, where Table 4 uses its centre"),
+    Departure("step", "Integration step", "ODE5 Dormand-Prince at a fixed step of 1e-4 s (sec. 4)",
+              ("simulation.csv:step",), "implicit generalized-alpha at h = {simulation.csv:step} s",
+              "h = {simulation.csv:step} s (implicit) against the paper's 1e-4 s (explicit ODE5)"),
+    Departure("exchange", "Exchange period", "positions exchanged every second (sec. 2.2)",
+              ("network.csv:exchange_period",), "one exchange frame every {network.csv:exchange_period} s: the frame "
+              "of all vehicles does not fit into 1 s at the modem's bit rate",
+              "positions exchanged every {network.csv:exchange_period} s against the paper's 1 s"),
+)
+
+
+def _param_value(ref: str) -> str:
+    fname, sym = ref.split(":")
+    for r in read_csv_table(paths.PARAMS_DIR / fname):
+        if r.get("symbol", r.get("number")) == sym:
+            return r.get("value", "")
+    raise KeyError(f"{fname} has no row {sym!r} (departures of the report)")
+
+
+def departure_package_text(d: Departure, short: bool = False) -> str:
+    """The package's choice in words, its numbers read from the tables (``short``: the summary's line)."""
+    return re.sub(r"\{([^}]+)\}", lambda m: _param_value(m.group(1)), d.short if short and d.short else d.package)
+
+
+def _study(data: ReportData, base: str):
+    """The stored study ``base``: the full tier when stored, else its quick tier (None: neither)."""
+    full = [s for s in data.studies if s.name == base]
+    quick = [s for s in data.studies if s.base == base and s.tier == "quick"]
+    return (full or quick or [None])[0]
+
+
+def departure_effect(d: Departure, data: ReportData) -> str:
+    """The measured effect of a departure from a stored study or check, or what would measure it."""
+    if d.key == "object":
+        s = _study(data, "presets")
+        if s is not None and s.results is not None and "construction" in s.results.columns:
+            df = s.results[s.results.status == "done"]
+            parts = []
+            for metric, label, unit in (("min_hull_obstacle_clearance", "hull clearance", "m"),
+                                        ("min_object_obstacle_clearance", "object clearance", "m"),
+                                        ("max_thruster_force", "largest thrust", "N")):
+                if metric in df.columns:
+                    vals = {int(r.construction): float(getattr(r, metric)) for r in df.itertuples()}
+                    if 1 in vals and 2 in vals:
+                        parts.append(f"{label} {_fmt(vals[2])} {unit} (open frame) against {_fmt(vals[1])} {unit} "
+                                     f"(closed box)")
+            if parts:
+                return f"measured (study {s.name}): " + "; ".join(parts) + "."
+        return "not measured by a stored study: `make sweep STUDY=presets` measures it."
+    if d.key == "step":
+        st = data.stepcheck
+        if st:
+            diffs = st.get("max_position_difference_m") or {}
+            return ("measured (step check): largest position difference to the run at h "
+                    + ", ".join(f"{k}: {_fmt(v * 1000)} mm" for k, v in diffs.items())
+                    + f" (tolerance {_fmt((st.get('trajectory_tolerance_m') or 0) * 1000)} mm); metrics within "
+                      f"tolerance: {_fmt(st.get('metrics_within_tolerance'))}. The paper's 1e-4 s is not run.")
+        return "not measured: `make stepcheck` compares h, h/2 and h/4."
+    if d.key == "exchange":
+        s = _study(data, "acoustics")
+        note = (f" The stored study {s.name} varies the modem delay and loss, not this period." if s is not None
+                else "")
+        return "not measured by a stored study: no shipped study varies the exchange period." + note
+    return "not measured by a stored study: no shipped study varies it."
+
+
+# ----------------------------------------------------------------------------------------------
+# sections
+# ----------------------------------------------------------------------------------------------
+def _summary_page(doc: _Doc, data: ReportData, rows: list, figdir: Path):
+    """Page 1: the verdict, the scoreboard, the key figure, the departures, one line of provenance."""
+    from study.analysis import figures as fig_mod
+    pdf = doc.pdf
+    pdf.add_page()
+    pdf.start_section("Verdict", level=0)
+    pdf.set_font("dejavu", "B", 13)
+    pdf.multi_cell(0, 6.5, "Cooperative transport by four I-AUVs, reproduced on Exudyn", new_x="LMARGIN",
+                   new_y="NEXT")
+    pdf.set_font("dejavu", "I", 7.5)
+    pdf.multi_cell(0, 3.6, "Conti, Meli, Ridolfi, Allotta, An innovative decentralized strategy for I-AUVs cooperative "
+                   "manipulation tasks, Robotics and Autonomous Systems (2015), doi:10.1016/j.robot.2015.06.006",
+                   new_x="LMARGIN", new_y="NEXT")
+    pdf.ln(1.5)
+    pdf.set_font("dejavu", "B", 9.5)
+    pdf.cell(0, 5, "Verdict", new_x="LMARGIN", new_y="NEXT")
+    doc.para(" ".join(verdict(rows, data)), size=8.5)
+    tight = {id(r) for r in tightest([r for r in rows if r.passed is True])}
+    body = []
+    for r in rows:
+        flag = "FAIL" if r.passed is False else ("not evaluated" if r.passed is None else
+                                                 ("pass, tightest" if id(r) in tight else "pass"))
+        body.append([_row_label(r), claim_value_text(r) if r.value is not None else "not stored", threshold_text(r),
+                     _margin_text(r), flag])
+    doc.table("Scoreboard: the claims of sec. 4.1 on the paper run", ["claim", "value", "threshold", "margin",
+                                                                       "result"], body, (60, 27, 30, 32, 21), size=7,
+              bookmark=None, keep=False, compact=True)
+    res = fig_mod.key_figure(data.timeseries, data.scenario, data.parameters)
+    path = figdir / "key.svg"
+    res.figure.savefig(path, format="svg")
+    inline_svg_uses(path)
+    doc.figure(path, "Key figure. The transport past the two obstacles seen from above: object centre and vehicle "
+               "tracks, the swarm drawn at its closest approach to each obstacle.", max_height=50)
+    pdf.set_font("dejavu", "B", 9.5)
+    pdf.cell(0, 5, "Departures from the paper that matter", new_x="LMARGIN", new_y="NEXT")
+    doc.para("\n".join(f"- {d.title}: {departure_package_text(d, short=True)}." for d in DEPARTURES), size=7.5)
+    pv = data.provenance
+    run = next((d for d in data.dated if d.label == "paper run: metrics"), None)
+    doc.para(f"Provenance: package {pv.get('package_version', '-')}, commit {str(pv.get('git_commit', '-'))[:12]}, "
+             f"Exudyn {pv.get('exudyn_version', '-')}, tables sha256 {str(pv.get('parameters_sha256', '-'))[:12]}; "
+             f"paper run written {inp_when(run)} by `{run.command if run else '-'}`"
+             + ("; STALE, see Appendix C" if run is not None and run.is_stale else "") + ".", size=7.5)
+
+
+def inp_when(rec) -> str:
+    from study.analysis.inputs import utc_text
+    return utc_text(rec.written) if rec is not None else "-"
+
+
+def _claims_section(doc: _Doc, data: ReportData, rows: list):
+    doc.heading("The claims of sec. 4.1", new_page=True)
+    n_pass = sum(r.passed is True for r in rows)
+    doc.para("The paper reports its results as statements about its figures, without numbers to match. Each "
+             "statement is therefore turned into a metric of the stored run and a threshold; the threshold is this "
+             f"package's reading, given with its reason. {n_pass} of {len(rows)} rows pass. The same rows are "
+             "asserted by the package's tests.")
+    body = []
+    seen = set()
+    for r in rows:
+        body.append([r.claim if r.group not in seen else "(same claim)", r.metric,
+                     claim_value_text(r) if r.value is not None else "not stored", threshold_text(r), _margin_text(r),
+                     CLAIM_FIGURE.get(r.group, "-"), r.status])
+        seen.add(r.group)
+    doc.table("The paper's statements and the reproduced values", ["statement (own words)", "metric", "value",
+                                                                    "threshold", "margin", "figure", "result"], body,
+              (44, 42, 20, 20, 20, 13, 11), size=7, bookmark="Claims table")
+    lines = []
+    seen = []
+    for r in rows:
+        if r.group in seen:
             continue
-        for k, f in enumerate(s.figures, start=1):
-            if f.get("path") is None:
-                doc.para(f"Figure {f.get('stem')} is listed in figures.json but not stored.")
-                continue
-            doc.figure(f["path"], f"Fig. {s.name}-{k}. {f.get('caption', '')}", max_width=130, max_height=110)
-        stats = sorted({r.get("statistic") for r in s.indices if r.get("statistic")})
-        keyed = {}
-        for r in s.indices:
-            keyed.setdefault((r["metric"], r["factor"]), {})[r.get("statistic")] = r.get("value")
-        body = [[m, fac] + [_fmt(float(v[st])) if v.get(st) not in (None, "") else "-" for st in stats]
-                for (m, fac), v in sorted(keyed.items())]
-        nst = max(len(stats), 1)
-        widths = (40, 34) + tuple([96 / nst] * nst)
-        doc.table(f"Indices of study {s.name} (analysis/indices.csv)", ["metric", "factor"] + stats, body, widths,
-                  size=7)
-        sentences = study_findings(s.indices)
-        doc.para("What it shows: " + (" ".join(sentences) if sentences else "no finite index is stored."))
+        seen.append(r.group)
+        lines.append(f"- {CLAIM_SHORT.get(r.group, r.group)}: {r.basis}.")
+    doc.heading("Why these thresholds", level=1)
+    doc.para("\n".join(lines), size=8)
+    doc.heading("Metrics outside the claims", level=1)
+    doc.para("The metrics below are stored with the run but no claim of the paper covers them; some look bad and "
+             "are shown for that reason.", size=8.5)
+    doc.table(None, ["metric", "value", "reading"], outside_rows(data.metrics, data.parameters), (62, 38, 70), size=7)
 
 
-def _bench_section(doc: _Doc, data: ReportData):
-    if not data.bench:
+def outside_rows(m: dict, p) -> list[list[str]]:
+    """Stored metrics that no claim covers, each with its unit and a reading."""
+    def v(key):
+        return (m.get(key) or {}).get("value")
+    out = []
+    e = v("estimation_error") or {}
+    for key, label in (("obstacle_vectors", "obstacle vectors"), ("world_position", "world position"),
+                       ("vehicle_end_effector", "vehicle to end-effector")):
+        if key in e:
+            out.append([f"estimation error, {label} (rms / max)", f"{_fmt(e[key]['rms'])} / {_fmt(e[key]['max'])} m",
+                        "no claim on this one" if key == "obstacle_vectors" else
+                        ("the claim checks the rms only" if key == "world_position" else "grasp geometry")])
+    acc = v("max_vehicle_acceleration_startup")
+    if acc is not None:
+        out.append(["largest vehicle acceleration over the whole run", f"{_fmt(acc)} m/s²",
+                    f"the smoothness claim is judged from the start of the desired motion (t_start) on, where it is "
+                    f"{_fmt(v('max_vehicle_acceleration'))} m/s²; the start-up transient of the arm servos is larger"])
+    fd = v("final_distance_to_gd")
+    if fd:
+        R = float(p.vehicle_vehicle.R)
+        out.append(["final distance to G_d, farthest vehicle", f"{_fmt(max(fd))} m",
+                    f"against R = {R:g} m (Table 1): margin {_fmt(R - max(fd))} m"])
+    dmin = v("min_vehicle_vehicle_distance")
+    if dmin is not None:
+        dc = float(p.vehicle_vehicle.d_c)
+        out.append(["closest vehicle pair", f"{_fmt(dmin)} m", f"against d_c = {dc:g} m (Table 1), below which the "
+                    f"collision potential acts: margin {_fmt(dmin - dc)} m"])
+    at = v("arrival_time")
+    if at is not None:
+        out.append(["arrival time", f"{_fmt(at)} s", "from then on every vehicle stays within R of the final G_d"])
+    ce = v("control_effort")
+    if ce is not None:
+        out.append(["control effort", f"{_fmt(ce)} N", "time mean of each vehicle's largest thruster command"])
+    return out
+
+
+def _departures_section(doc: _Doc, data: ReportData):
+    doc.heading("Departures from the paper", new_page=True)
+    doc.para("Where the package departs from the paper's set-up in a way that decides results, the departure is "
+             "listed with the paper's statement, the package's choice (read from the tables, with its reason there) "
+             "and its measured effect where a stored study or check measures it.")
+    body = [[d.title, d.paper, departure_package_text(d), departure_effect(d, data)] for d in DEPARTURES]
+    doc.table(None, ["item", "the paper", "this package", "measured effect"], body, (22, 42, 50, 56), size=7)
+    doc.para("The reasons for each choice are in the 'source' column of the rows named: "
+             + "; ".join(f"{d.title}: " + ", ".join(d.refs) for d in DEPARTURES) + ".", size=7.5)
+
+
+def _scenario_model_page(doc: _Doc, data: ReportData, figdir: Path):
+    """The scenario and the model on one page."""
+    from study.analysis.metrics import n_vehicles
+    sc = data.scenario
+    p = data.parameters
+    doc.heading("Scenario and model", new_page=True)
+    tr = sc.trajectory
+    n = n_vehicles(data.timeseries)
+    c = model_counts(p, n)
+    sim = p.simulation
+    rows = [["scenario", f"{sc.name}: {sc.description}"], ["duration, seed", f"{sc.duration:g} s, seed {sc.seed}"],
+            ["estimation, noise", f"{sc.estimation}, {'on' if sc.noise else 'off'}"],
+            ["desired path G_d", f"{list(map(float, tr.start))} m to {list(map(float, tr.end))} m at {tr.speed:g} m/s "
+                                 f"from t = {tr.t_start:g} s"]]
+    for k, o in enumerate(sc.obstacles, start=1):
+        rows.append([f"obstacle {k}", f"sphere, centre {list(map(float, o.centre))} m, radius {o.radius:g} m"])
+    rows += [["multibody", f"{c['bodies']} rigid bodies ({c['vehicles']} vehicles, {c['links']} arm links, 1 object), "
+                           f"{c['revolute_joints']} revolute joints, {c['grasps']} welded grasps: {c['dof']} degrees of "
+                           f"freedom ({c['coordinates']} coordinates, {c['constraints']} constraints)"],
+             ["vehicle", f"hull {p.vehicle.length:g} x {p.vehicle.breadth:g} x {p.vehicle.height:g} m (Table 5), "
+                         f"{c['links'] // n}-link arm (Tables 6-7)"],
+             ["object", f"{p.object.length:g} x {p.object.breadth:g} x {p.object.height:g} m (Table 8)"],
+             ["solver", f"{SOLVER['integrator']}, h = {sim.step:g} s, spectral radius {sim.spectral_radius:g}; "
+                        f"{SOLVER['linear_solver']}, {SOLVER['newton']}; control period {p.control.dt:g} s"]]
+    doc.table(None, ["item", "value"], rows, (32, 138), size=7.5)
+    fig = schematic_figure(data.timeseries, data.scenario, p)
+    path = figdir / "schematic.svg"
+    fig.savefig(path, format="svg")
+    inline_svg_uses(path)
+    doc.figure(path, "Fig. M1. The swarm and the object at t = 0 from above, drawn from the stored initial "
+               "configuration and the tables; vehicle numbers at the hull centres.", max_height=100)
+    doc.para("Not modelled: " + "; ".join(f"{a.lower()} ({b.split(';')[0].split(':')[0]})" for a, b, _ in NOT_MODELLED)
+             + ". Details in Limitations.", size=7.5)
+
+
+def _figures_section(doc: _Doc, data: ReportData, figdir: Path):
+    doc.heading("Figures of the paper, reproduced", new_page=True)
+    doc.para("Every figure is drawn from the stored time series of the paper run; the numbers are the paper's. "
+             "Figs. 5-7 (the potentials' shapes) are in Appendix A.")
+    for f in draw_paper_figures(data, figdir, numbers=range(15, 29)):
+        n = f["number"]
+        doc.figure(f["path"], f"Fig. {n}. {f['title']}. {f['sentence']}", bookmark=f"Fig. {n}", max_height=150)
+    doc.heading("Diagnostic figures", new_page=True)
+    doc.para("Quantities the paper does not plot, drawn from the same stored run: what the claims are judged on.")
+    for res, label, caption in diagnostic_figures(data):
+        path = figdir / f"diag_{label}.svg"
+        res.figure.savefig(path, format="svg")
+        inline_svg_uses(path)
+        doc.figure(path, f"Fig. {label}. {caption}", bookmark=f"Fig. {label}", max_height=130)
+    _stills(doc, data, figdir)
+
+
+def diagnostic_figures(data: ReportData) -> list:
+    """(FigureResult, label, caption) of the diagnostic figures, from the stored run (metrics' series)."""
+    from study.analysis import figures as fig_mod
+    from study.analysis import metrics as met
+    from study.analysis import tolerances as tol
+    df, sc, p = data.timeseries, data.scenario, data.parameters
+    t = df.t.to_numpy(float)
+    out = []
+    pairs = met.pair_distances(df)
+    dev = {f"pair {k}": 100.0 * (d - d[0]) for k, d in pairs.items()}
+    limit = 100.0 * tol.FORMATION_DEVIATION_FRACTION * min(d[0] for d in pairs.values())
+    out.append((fig_mod.series_figure(t, [{"series": dev, "ylabel": "d_ij(t) - d_ij(0) [cm]", "ncol": 3,
+                                           "hline": (limit, f"claim threshold {limit:.1f} cm")}], height=3.0,
+                                      name="formation"),
+                "D1", "Deviation of every inter-vehicle distance from its initial value; the formation claim's "
+                      "threshold (3 % of the shortest initial distance) as the dashed line, its negative not drawn."))
+    r_hull = met.hull_bounding_radius(p)
+    panels = []
+    for k, ob in enumerate(sc.obstacles, start=1):
+        c = met.obstacle_clearance_series(df, ob.centre, ob.radius) - r_hull
+        oc = met.object_obstacle_clearance(df, p, ob.centre, ob.radius)
+        series = {f"hull {i + 1}": c[:, i] for i in range(c.shape[1])}
+        series["object box"] = oc
+        panels.append({"series": series, "ylabel": f"clearance to obstacle {k} [m]", "hline": (0.0, "contact"),
+                       "ylim": (-0.5, 8.0), "ncol": 3})
+    if panels:
+        out.append((fig_mod.series_figure(t, panels, name="clearance"), "D2",
+                    "Clearance of each vehicle's hull (its bounding sphere) and of the object's box to each obstacle's "
+                    "surface; the axis is cut at 8 m to show the passes."))
+    n = met.n_vehicles(df)
+    werr = met.world_position_error_series(df)
+    nb = {f"vehicle {i}": df[f"v{i}_dnb_err"].to_numpy(float) for i in range(1, n + 1)}
+    out.append((fig_mod.series_figure(t, [
+        {"series": {f"vehicle {i + 1}": werr[:, i] for i in range(n)}, "ylabel": "world position error [m]",
+         "ncol": 4},
+        {"series": nb, "ylabel": "largest neighbour-vector error [m]", "ncol": 4}], name="estimation"),
+        "D3", "Estimation errors against time: each vehicle's estimated world position against the truth (top) and "
+              "the largest error of its neighbour distance vectors (bottom; eq. 16-18)."))
+    if data.network_log is not None and len(data.network_log):
+        out.append((fig_mod.acoustic_schedule(data.network_log), "D4",
+                    "The acoustic schedule from the network log of the run: every frame sent by sender and kind over "
+                    "the first minute (top) and the frames sent per minute over the run (bottom)."))
+    return out
+
+
+def _stills(doc: _Doc, data: ReportData, figdir: Path):
+    """Still frames of the swarm with its arms at each obstacle (the replay's matplotlib renderer)."""
+    from study.analysis import replay
+    try:
+        run = replay.load_run(paths.PAPER_DIR)
+    except Exception as exc:                               # a stale or partial run: say why, draw no stills
+        why = str(exc).replace(str(paths.REPORTS_DIR), "reports").replace(str(paths.PROJ_ROOT) + "/", "")
+        doc.para(f"Still frames: not drawn ({why}).", size=8)
         return
-    doc.heading("Speed", new_page=False)
-    for name, b in data.bench.items():
-        rows = []
+    instants = [k for k in replay.key_instants(run) if k[0].startswith("obstacle")]
+    scene = replay.build_scene(run, rows=[r for _, r, _ in instants])
+    index = {int(r): f for f, r in enumerate(scene.rows)}
+    for k, (name, row, caption) in enumerate(instants, start=1):
+        res = replay.draw_still(scene, index[row], "oblique", caption=caption)
+        from study.analysis.figures import PRINT_WIDTH_IN
+        w, h = replay.STILL_SIZE_PX
+        res.figure.set_size_inches(PRINT_WIDTH_IN, PRINT_WIDTH_IN * h / w)   # fonts print at their size
+        path = figdir / f"still_{name}.png"
+        res.figure.savefig(path, dpi=200)
+        doc.figure(path, f"Fig. S{k}. The swarm with its arms at its {caption}; oblique view.",
+                   bookmark=f"Fig. S{k}", max_height=110)
 
-        def walk(prefix, x):
-            if isinstance(x, dict):
-                for k, v in x.items():
-                    walk(f"{prefix}.{k}" if prefix else str(k), v)
-            elif isinstance(x, (int, float)) and not isinstance(x, bool):
-                rows.append([prefix, _fmt(x)])
-            elif isinstance(x, str) and len(x) < 80:
-                rows.append([prefix, x])
-        walk("", b)
-        doc.table(f"Benchmark reports/bench/{name}.json", ["quantity", "value"], rows, (90, 80), size=7.5)
+
+def _dt_text(seconds) -> str:
+    if seconds is None:
+        return "-"
+    s = float(seconds)
+    return f"{s / 60:.0f} min" if s >= 120 else f"{s:.0f} s"
+
+
+def _studies_section(doc: _Doc, data: ReportData):
+    from study.sweeps import size as size_mod
+    from study.sweeps.spec import StudyError, load_study
+    doc.heading("Robustness and studies", new_page=True)
+    doc.para("Every shipped study (params/studies/), full and quick tier. `make all` runs each quick tier; "
+             "`make sweep STUDY=NAME` runs the full one. Times are the study files' estimates for this 2-core "
+             "machine with 2 workers, and the measured wall time of what is stored.")
+    body = []
+    for name in data.study_defs:
+        try:
+            full, quick = load_study(name), load_study(name, quick=True)
+        except StudyError as exc:
+            body.append([name, f"cannot be loaded: {exc}", "-", "-", "-", "-"])
+            continue
+        stored = [s for s in data.studies if s.base == name]
+        st = "; ".join(f"{s.tier}: {s.summary.get('n_done', '-')}/{s.summary.get('n_cases', '-')} in "
+                       f"{_dt_text(s.summary.get('wall_time_s'))}" for s in stored) or "none stored"
+        body.append([name, full.question, full.design.kind,
+                     f"{size_mod.n_cases(full)} / {size_mod.n_cases(quick)}",
+                     f"{_dt_text(full.expected_wall_time_s)} / {_dt_text(quick.expected_wall_time_s)}", st])
+    doc.table("Shipped studies", ["study", "question", "design", "cases full / quick", "expected full / quick",
+                                  "stored (cases done, wall time)"], body, (18, 70, 14, 18, 20, 30), size=6.8)
+    _seeds_section(doc, data)
+    for s in sorted(data.studies, key=lambda s: (s.base not in data.study_defs, s.base, s.tier)):
+        _one_study(doc, s)
+
+
+def _seeds_section(doc: _Doc, data: ReportData):
+    """The spread of the claims over seeds, when a Monte Carlo seeds study is stored."""
+    s = _study(data, "seeds")
+    if s is None or s.results is None:
+        doc.para("Spread over seeds: no seeds study is stored, so every claim above rests on one seed of one "
+                 "scenario.", size=8.5)
+        return
+    df = s.results[s.results.status == "done"]
+    metrics = [m for m in s.summary.get("metrics", []) if m in df.columns]
+    if not metrics:
+        return
+    rows = []
+    for m in metrics:
+        x = df[m].astype(float)
+        x = x[np.isfinite(x)]
+        if len(x):
+            rows.append([m, str(len(x)), _fmt(float(x.min())), _fmt(float(np.median(x))), _fmt(float(x.max()))])
+    doc.table(f"Spread of the metrics over the seeds of study {s.name}", ["metric", "seeds", "min", "median", "max"],
+              rows, (80, 18, 24, 24, 24), size=7)
+
+
+def factor_axis(f: dict) -> str:
+    unit = f.get("unit") or ""
+    return f"{f['name']} [{unit}]" if unit else f["name"]
+
+
+def study_answer(s: StudyData) -> list[str]:
+    """Sentences answering a stored study's question with numbers, naming every factor.
+
+    From the indices of its analysis when it has sensitivity indices (Morris mu*, Sobol ST, OAT range),
+    else from the stored results table (the mean of the first metric at each level of every factor), and
+    the limit rows of the analysis when the study states a limit.
+    """
+    sm = s.summary
+    factors = sm.get("factors", [])
+    names = [f["name"] for f in factors]
+    metrics = sm.get("metrics", [])
+    out = []
+    lim = [r for r in s.indices if r.get("statistic") == "first_below"]
+    if lim and sm.get("limit"):
+        spec = sm["limit"]
+        unit = next((f.get("unit") for f in factors if f["name"] == spec["along"]), "") or ""
+        parts = []
+        for r in lim:
+            label = r["factor"].split("(", 1)[-1].rstrip(")")
+            x = float(r["value"]) if r.get("value") not in (None, "") else float("nan")
+            parts.append(f"{label}: " + (f"from {spec['along']} = {_fmt(x)} {unit}" if math.isfinite(x)
+                                         else f"not within the tested {spec['along']}"))
+        out.append(f"Limit: {spec['metric']} falls below {_fmt(spec['below'])} " + "; ".join(parts) + ".")
+    stat = _main_statistic([r for r in s.indices if r.get("factor") in names])
+    if stat in ("ST", "mu_star", "S1"):
+        for m in metrics[:3]:
+            vals = []
+            for r in s.indices:
+                if r.get("statistic") == stat and r.get("metric") == m and r.get("factor") in names:
+                    try:
+                        vals.append((float(r["value"]), r["factor"]))
+                    except (TypeError, ValueError):
+                        pass
+            if vals:
+                vals.sort(key=lambda t: -abs(t[0]) if math.isfinite(t[0]) else 0)
+                out.append(f"For {m}, the factors by {stat}: " + ", ".join(f"{n} {_fmt(v)}" for v, n in vals) + ".")
+        return out
+    df = s.results
+    if df is None or not metrics:
+        return out
+    ok = df[df.status == "done"] if "status" in df.columns else df
+    m = sm["limit"]["metric"] if sm.get("limit") else metrics[0]
+    if m not in ok.columns:
+        return out
+    parts = []
+    for f in factors:
+        col = f["name"]
+        if col not in ok.columns:
+            continue
+        g = ok.groupby(col)[m].mean()
+        if g.empty:
+            continue
+        try:
+            g = g.sort_index(key=lambda ix: ix.astype(float))
+        except (TypeError, ValueError):
+            g = g.sort_index()
+        unit = f.get("unit") or ""
+        parts.append(f"{col}: " + ", ".join(f"{_fmt(v)} at {_level(k)}{(' ' + unit) if unit and unit != '1' else ''}"
+                                           for k, v in g.items()))
+    if parts:
+        out.append(f"Mean {m} at each level of every factor (the others averaged over their levels): "
+                   + "; ".join(parts) + ".")
+    return out
+
+
+def _level(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "true" if v else "false"
+    if isinstance(v, (int, float, np.number)):
+        return _fmt(float(v))
+    return str(v)
+
+
+def _one_study(doc: _Doc, s: StudyData):
+    sm = s.summary
+    title = f"Study {s.base}" + (" (quick tier)" if s.tier == "quick" else "")
+    doc.heading(title, level=1)
+    doc.para(f"Question: {sm.get('question', '-')}", size=8.5)
+    doc.para(f"Design: {sm.get('design', '-')}; scenario {sm.get('scenario', '-')}"
+             + (f", {_fmt(sm.get('duration'))} s per case" if sm.get("duration") else "")
+             + f"; {sm.get('n_done', '-')} of {sm.get('n_cases', '-')} cases done, {sm.get('n_failed', 0)} failed; "
+               f"seeds {', '.join(str(x) for x in sm.get('seeds') or []) or 'the scenario seed'}; wall time "
+               f"{_dt_text(sm.get('wall_time_s'))} (expected {_dt_text(sm.get('expected_wall_time_s'))})."
+             + ("" if sm.get("completed") else " The study is not complete."), size=8.5)
+    facs = [[f.get("name", "-"), _fmt(f.get("low")) + " .. " + _fmt(f.get("high")) if f.get("values") is None else
+             ", ".join(_level(v) for v in _sorted_levels(f["values"])), f.get("unit", "") or "-",
+             _level(f.get("paper")) if f.get("paper") is not None else "-"] for f in sm.get("factors", [])]
+    doc.table(None, ["factor", "range or levels", "unit", "paper"], facs, (30, 80, 35, 25), size=7)
+    answer = study_answer(s) if s.analysed or s.results is not None else []
+    if not s.analysed:
+        doc.para(f"Not analysed yet: run `make analyze STUDY={s.base}`" + (" with --quick" if s.tier == "quick" else "")
+                 + ", then rebuild the report.", size=8.5)
+    if answer:
+        doc.para("Answer: " + " ".join(answer), size=8.5)
+    elif s.analysed:
+        doc.para("Answer: no finite result is stored for its metrics.", size=8.5)
+    for k, f in enumerate(s.figures, start=1):
+        if f.get("path") is None:
+            continue
+        doc.figure(f["path"], f"Fig. {s.base}-{k}. {f.get('caption', '')}", max_width=150, max_height=105)
+
+
+def _sorted_levels(values):
+    try:
+        return sorted(values, key=float)
+    except (TypeError, ValueError):
+        return list(values)
+
+
+#: Benchmark quantities printed in the performance section: key -> (label, unit or format).
+BENCH_QUANTITIES = {
+    "rtf_full": ("full paper scenario, simulated per wall second", "x real time"),
+    "rtf_bare": ("bare multibody (no fluid, no agents), simulated per wall second", "x real time"),
+    "cost_ratio": ("cost of the full scenario over the bare multibody", "(ratio)"),
+    "simulated_time": ("simulated time of the benchmark run", "s"),
+    "wall_full": ("wall time of the full run", "s"),
+    "n_scaling_ratio_8_4": ("cost with 8 vehicles over 4", "(ratio)"),
+}
+_SPLIT_LABELS = {"solver": "solver (Exudyn)", "fluid": "fluid loads", "agents": "vehicles' software and world",
+                 "recording": "recording", "other": "other"}
+
+
+def _performance_section(doc: _Doc, data: ReportData, figdir: Path):
+    doc.heading("Performance", new_page=True)
+    pv = data.provenance
+    sim, wall = _first(pv, "simulated_time_s", "simulated_time"), _first(pv, "wall_time_s", "wall_time")
+    job = (data.summary or {}).get("job_wall_time_s")
+    rate = f"{sim / wall:.1f}" if sim and wall else "-"
+    b = data.bench.get("scenario")
+    text = (f"The paper run: {_fmt(sim)} s simulated in {_fmt(wall)} s of wall time for the simulation alone, "
+            f"{rate} x real time" + (f"; the whole `reproduce` command (run, metrics, 17 figures and the animation) "
+                                     f"took {_fmt(job)} s, {sim / job:.1f} x real time" if job and sim else "") + ".")
+    if b:
+        text += (f" The benchmark of the same scenario ran {_fmt(b.get('simulated_time'))} s at "
+                 f"{_fmt(b.get('rtf_full'))} x real time. The two differ because they measure different spans "
+                 "(the run's rate counts the whole mission from the settled start, the benchmark a stretch after a "
+                 "warm-up of the same length) and were measured at different times on a shared 2-core machine; "
+                 "only ratios measured within one benchmark run compare.")
+    doc.para(text, size=8.5)
+    if b:
+        rows = [[label, f"{_fmt(b[k])} {unit}"] for k, (label, unit) in BENCH_QUANTITIES.items() if k in b]
+        for n, v in sorted((b.get("n_scaling") or {}).items(), key=lambda kv: int(kv[0])):
+            rows.append([f"wall time per simulated second, {n} vehicles", f"{_fmt(v)} s/s"])
+        doc.table("Benchmark of the paper scenario", ["quantity", "value"], rows, (110, 60), size=7.5)
+        split = b.get("split_seconds") or {}
+        if split:
+            from study.analysis import figures as fig_mod
+            res = fig_mod.time_split_chart(split, {k: _SPLIT_LABELS.get(k, k) for k in split},
+                                           b.get("split_detail_seconds") or {})
+            path = figdir / "time_split.svg"
+            res.figure.savefig(path, format="svg")
+            inline_svg_uses(path)
+            doc.figure(path, f"Fig. P1. Where the wall time of the benchmark's {_fmt(b.get('simulated_time'))} s of "
+                       "the paper scenario goes, by part of the run (seconds).", max_height=70)
+    for name, bb in data.bench.items():
+        if name == "scenario":
+            continue
+        rows = [[k.replace("_", " "), _fmt(v)] for k, v in bb.items()
+                if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if rows:
+            doc.table(f"Benchmark '{name}' (as stored; the names are the file's keys)", ["quantity", "value"], rows,
+                      (110, 60), size=7)
 
 
 def _limitations(doc: _Doc, data: ReportData, assumed: list, claim_rows: list):
     doc.heading("Limitations", new_page=True)
     total = sum(n for _, n, _, _ in assumed)
     n_ass = sum(a for _, _, a, _ in assumed)
-    doc.para(f"What the paper leaves out was assumed in its place: {n_ass} of the {total} rows of the "
-             f"package's own parameter tables are marked 'assumed' (each with its reason in the section "
-             f"'Assumed and sourced values'). By table:")
-    body = [[f, f"{a} of {n}", ", ".join(s)] for f, n, a, s in assumed if a]
-    doc.table("Assumed rows by table", ["table", "assumed", "symbols"], body, (40, 18, 112), size=7)
+    doc.para(f"What the paper leaves out was assumed in its place: {n_ass} of the {total} rows of the package's own "
+             f"parameter tables are marked 'assumed', each with its reason (Appendix B).", size=8.5)
+    doc.table("Not modelled", ["item", "what the package does"], [[a, b] for a, b, _ in NOT_MODELLED], (30, 140),
+              size=7.5)
+    bad = [r for r in claim_rows if r.passed is not True]
+    one_seed = not any(s.base == "seeds" for s in data.studies)
+    lines = []
+    if bad:
+        lines.append("Claims the stored run does not meet or could not evaluate: "
+                     + "; ".join(f"{_row_label(r)} ({r.status})" for r in bad) + ".")
+    lines.append("The claims are checked on one run" + (" of one seed" if one_seed else "") + " of one scenario; "
+                 "the studies above say how far they carry to other gains, speeds, sensors and networks.")
+    lines.append("The thresholds are this package's readings of the paper's words (their reasons are given with the "
+                 "claims); a different reading moves the verdict, not the stored numbers.")
+    quick = [s.base for s in data.studies if s.tier == "quick"]
+    if quick:
+        lines.append("Quick tiers (" + ", ".join(sorted(quick)) + ") use fewer or shorter cases than the full "
+                     "studies: their answers are rough, and the full tier (`make sweep STUDY=NAME`) is the one to "
+                     "quote.")
+    doc.para("\n".join(f"- {x}" for x in lines), size=8.5)
     readings = []
     for number, (fname, _) in PAPER_TABLES.items():
         if number == 4:
@@ -1067,16 +1630,121 @@ def _limitations(doc: _Doc, data: ReportData, assumed: list, claim_rows: list):
     if readings:
         doc.table("Values of the paper's own tables that had to be read (approximate, printed differently, or "
                   "with a unit assumed)", ["table", "symbol", "value", "reading"], readings, (18, 22, 22, 108), size=7)
-    doc.table("Not modelled", ["item", "what the package does", "where"], [list(x) for x in NOT_MODELLED], (28, 95, 47),
-              size=7.5)
-    bad = [r for r in claim_rows if r.passed is not True]
-    if bad:
-        doc.para("Claims of sec. 4.1 that the stored run does not meet or could not evaluate: "
-                 + "; ".join(f"{r.claim} ({r.metric}: {r.status})" for r in bad) + ".")
-    else:
-        doc.para("Every claim of sec. 4.1 checked here holds on the stored run; the claims are checked on one "
-                 "seed of one scenario, so they say nothing about the spread over seeds or parameters unless a "
-                 "study above covers it.")
+
+
+def _appendix_tables(doc: _Doc, data: ReportData, figdir: Path):
+    doc.heading("Appendix A. Tables 1-8 and Figs. 5-7 of the paper", new_page=True, numbered=False)
+    _paper_tables(doc, data)
+    for f in draw_paper_figures(data, figdir, numbers=(5, 6, 7)):
+        n = f["number"]
+        doc.figure(f["path"], f"Fig. {n}. {f['title']}. {f['sentence']}", bookmark=f"Fig. {n}", max_height=120)
+
+
+#: Assumed rows whose reason is printed in full (they bear on the departures or the claims).
+MATTERING = {ref for d in DEPARTURES for ref in d.refs}
+
+
+def _short_reason(text: str, limit: int = 150) -> str:
+    text = text.strip()
+    if len(text) <= limit:
+        return text
+    cut = text[:limit]
+    k = max(cut.rfind("; "), cut.rfind(". "), cut.rfind(", "))
+    return (cut[:k] if k > 60 else cut.rstrip()) + " …"
+
+
+def _assumed_appendix(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
+    """Every value not printed in the paper, with its source; reasons in full for the rows that matter."""
+    doc.heading("Appendix B. Assumed and sourced values", new_page=True, numbered=False)
+    doc.para("Every number the paper does not give lives in the package's tables with its source. Rows marked "
+             "'assumed' carry the reason for the value; it is printed in full for the rows the departures name, "
+             "shortened (…) elsewhere, and always complete in the table file named.", size=8.5)
+    paper_files = {f for f, _ in PAPER_TABLES.values()}
+    summary = []
+    for path in sorted(paths.PARAMS_DIR.glob("*.csv")):
+        if path.name in paper_files:
+            continue
+        rows = read_csv_table(path)
+        if not rows:
+            continue
+        if "symbol" not in rows[0]:
+            keys = list(rows[0])
+            doc.table(path.name, keys, [[r[k] for k in keys] for r in rows], tuple([170 / len(keys)] * len(keys)),
+                      size=7, bookmark=path.name)
+            continue
+        body, assumed = [], []
+        for r in rows:
+            st = _status(r["source"])
+            if st == "assumed":
+                assumed.append(r["symbol"])
+            src = re.sub(r"^assumed:\s*", "", r["source"].strip()) if st == "assumed" else r["source"]
+            if f"{path.name}:{r['symbol']}" not in MATTERING:
+                src = _short_reason(src)
+            body.append([r["symbol"], r["value"], r["unit"], st, src])
+        if path.name == "grasps.csv":
+            body = _grasps_in_use(body, rows)
+        doc.table(f"{path.name}: {len(assumed)} of {len(rows)} rows assumed",
+                  ["symbol", "value", "unit", "status", "source or reason"], body, (31, 15, 16, 17, 91), size=7,
+                  bookmark=path.name)
+        summary.append((path.name, len(rows), len(assumed), assumed))
+    return summary
+
+
+def _grasps_in_use(body, rows):
+    """Only the grasp rows of the layout the run uses (four vehicles), plus a count of the others."""
+    keep = [b for b in body if re.search(r"(^|_)(4|n4)(_|$)", b[0]) or not re.search(r"_\d", b[0])]
+    if keep and len(keep) < len(body):
+        return keep + [["(others)", "-", "-", "-", f"{len(body) - len(keep)} rows of layouts for other vehicle "
+                                                   "counts, not used by the paper run (grasps.csv)"]]
+    return body
+
+
+def _provenance_appendix(doc: _Doc, data: ReportData):
+    from study.analysis.inputs import utc_text
+    doc.heading("Appendix C. Provenance and the stored inputs", new_page=True, numbered=False)
+    pv = data.provenance
+    rows = [["package version", pv.get("package_version", "-")], ["git commit", pv.get("git_commit", "-")],
+            ["Exudyn version", pv.get("exudyn_version", "-")],
+            ["parameter digest (sha256)", pv.get("parameters_sha256", "-")],
+            ["scenario", f"{pv.get('scenario', '-')} ({pv.get('scenario_file', '-')})"], ["seed", pv.get("seed", "-")],
+            ["estimation, noise", f"{pv.get('estimation', '-')}, {pv.get('noise', '-')}"],
+            ["date of the run", _run_date(pv, paths.PAPER_DIR / "metrics.json")]]
+    doc.table("The paper run", ["item", "value"], rows, (45, 125), size=7.5)
+    now = data.parameters.digest()
+    if now != pv.get("parameters_sha256"):
+        doc.para(f"Warning: today's parameter tables have digest {now}, not the one stored with the run. The tables "
+                 "printed are today's; the results are those of the stored run.", style="B", size=8.5)
+    stale = [d for d in data.dated if d.is_stale]
+    doc.para(f"Every stored input the report read, when it was written (UTC) and by which command; "
+             f"{len(stale)} of {len(data.dated)} are older than the tables or the code they describe (STALE: rerun "
+             "the command).", size=8.5)
+    body = [[d.label, _rel(d.path), utc_text(d.written), d.command,
+             ("STALE: " + "; ".join(d.stale)) if d.stale else "current"] for d in data.dated]
+    doc.table("Stored inputs", ["input", "file", "written", "command", "check"], body, (30, 36, 22, 34, 48), size=6.8,
+              bookmark="Stored inputs")
+
+
+def _files_appendix(doc: _Doc, data: ReportData):
+    doc.heading("Appendix D. Index of the result files", new_page=True, numbered=False)
+    rows = []
+    root = paths.REPORTS_DIR
+
+    def add(p: Path, what: str):
+        if p.exists():
+            size = sum(f.stat().st_size for f in p.rglob("*") if f.is_file()) if p.is_dir() else p.stat().st_size
+            rows.append([str(p.relative_to(root)) + ("/" if p.is_dir() else ""), what, f"{size / 1e6:.2f} MB"])
+    add(paths.PAPER_DIR / "metrics.json", "metrics of the paper run, with its provenance")
+    add(paths.PAPER_DIR / "timeseries.csv", "time series of the paper run, one row per control period")
+    add(paths.PAPER_DIR / "network_log.csv", "every acoustic frame of the paper run")
+    add(paths.PAPER_DIR / "summary.json", "how the paper run was made")
+    add(paths.FIGURES_DIR, "the paper's figures as PNG and PDF, and the top-view animation")
+    add(paths.STEPCHECK_DIR / "summary.json", "the step-size check")
+    for name in data.bench:
+        add(paths.BENCH_DIR / f"{name}.json", f"benchmark '{name}'")
+    for s in data.studies:
+        add(s.folder / "results.csv", f"study {s.name}: one row per case")
+        add(s.folder / "analysis", f"study {s.name}: indices, figures, findings")
+    doc.table(None, ["file or folder (under reports/)", "what", "size"], rows, (70, 80, 20), size=7)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -1093,23 +1761,28 @@ def build(out: Path | None = None, verbose: bool = True) -> Path:
     t0 = time.perf_counter()
     data = gather()
     out = Path(out) if out is not None else paths.REPORT_PDF
-    pv = data.provenance
-    date = _run_date(pv, paths.PAPER_DIR / "metrics.json")
+    date = _run_date(data.provenance, paths.PAPER_DIR / "metrics.json")
     logging.getLogger("fpdf.svg").setLevel(logging.ERROR)
-    doc = _Doc("iauv-coop technical report: cooperative transport by four I-AUVs", _parse_date(date))
+    doc = _Doc("iauv-coop report: cooperative transport by four I-AUVs", _parse_date(date))
+    rows = claims_mod.evaluate(data.metrics, data.parameters)
     with tempfile.TemporaryDirectory(prefix="iauv-report-") as tmp:
         figdir = Path(tmp)
-        _title_page(doc, data, date, data.parameters.digest())
+        _summary_page(doc, data, rows, figdir)
         doc.pdf.add_page()                        # the placeholder breaks to a new page after the contents
-        doc.pdf.insert_toc_placeholder(_render_toc, pages=1, allow_extra_pages=True)
-        _model_section(doc, data, figdir)
-        _paper_tables(doc, data)
-        assumed = _assumed_tables(doc)
-        _scenario_section(doc, data, figdir)
-        claim_rows = _claims_section(doc, data)
+        doc.pdf.insert_toc_placeholder(lambda pdf, outline: _render_toc(pdf, outline, doc.toc_names), pages=1,
+                                       allow_extra_pages=True)
+        _claims_section(doc, data, rows)
+        _departures_section(doc, data)
+        _scenario_model_page(doc, data, figdir)
+        _figures_section(doc, data, figdir)
         _studies_section(doc, data)
-        _bench_section(doc, data)
-        _limitations(doc, data, assumed, claim_rows)
+        assumed = _assumed_counts()
+        _limitations(doc, data, assumed, rows)
+        _performance_section(doc, data, figdir)
+        _appendix_tables(doc, data, figdir)
+        _assumed_appendix(doc)
+        _provenance_appendix(doc, data)
+        _files_appendix(doc, data)
         out.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_pdf = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
         os.close(fd)
@@ -1121,6 +1794,23 @@ def build(out: Path | None = None, verbose: bool = True) -> Path:
             Path(tmp_pdf).unlink(missing_ok=True)
             raise
     if verbose:
+        stale = [d for d in data.dated if d.is_stale]
         print(f"report: {out} ({len(doc.pdf.pages)} pages, {time.perf_counter() - t0:.0f} s) from "
               + ", ".join(_rel(p) for p in data.inputs))
+        for d in stale:
+            print(f"  STALE input {_rel(d.path)}: " + "; ".join(d.stale))
+    return out
+
+
+def _assumed_counts() -> list[tuple[str, int, int, list[str]]]:
+    """(file, rows, assumed rows, assumed symbols) of every table of the package's own."""
+    paper_files = {f for f, _ in PAPER_TABLES.values()}
+    out = []
+    for path in sorted(paths.PARAMS_DIR.glob("*.csv")):
+        if path.name in paper_files:
+            continue
+        rows = read_csv_table(path)
+        if rows and "symbol" in rows[0]:
+            a = [r["symbol"] for r in rows if _status(r["source"]) == "assumed"]
+            out.append((path.name, len(rows), len(a), a))
     return out

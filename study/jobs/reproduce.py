@@ -58,6 +58,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
     if figures and fig_dir.parent != out_dir:
         targets["figures"] = fig_dir
     print(f"reproduce: scenario '{sc.name}' ({sc.description}), {T:g} s simulated -> {out_dir}")
+    t_job = time.perf_counter()
     with AtomicOutputs(targets) as out:
         tmp_fig = out.dir("figures") if "figures" in targets else out.path / "figures"
         try:
@@ -92,6 +93,9 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
         replaced = out.commit({"provenance": m["provenance"], "scenario": sc.name,
                                "duration_s": T, "full_scenario": duration is None,
                                "files": files, "n_figures": n_fig, "health": result.health,
+                               # the whole job (run, metrics, figures, animation), against the run's own
+                               # wall time in the provenance (the simulation only)
+                               "job_wall_time_s": time.perf_counter() - t_job,
                                "figures_folder": str(fig_dir) if figures else None})
     summary(m, [out_dir / f for f in files] + ([fig_dir] if figures else []), result.health)
     if duration is not None:
