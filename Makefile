@@ -79,17 +79,19 @@ bench-sweeps: $(STAMP) ## throughput of smoke-sized cases, 2 workers vs 1 -> rep
 report: $(STAMP) ## the PDF report from the stored results (reports/paper/, studies, params/) -> reports/report.pdf
 	MPLBACKEND=Agg $(PY) -m study report
 
-all: $(STAMP) ## what a fresh user needs: reproduce, the quick tier of every shipped study, the report (about 25 min on 2 cores)
+all: $(STAMP) ## what a fresh user needs: reproduce, the step check, the quick tier of every shipped study, the report (at most 30 min on 2 cores)
 	@set -u; t0=$$SECONDS; failed=""; \
 	MPLBACKEND=Agg $(PY) -m study reproduce --scenario paper; rc=$$?; [ $$rc = 0 ] || exit $$rc; \
 	echo "make all: reproduce done after $$((SECONDS - t0)) s" >&2; \
+	$(PY) -m study stepcheck; rc=$$?; [ $$rc = 130 ] && exit 130; [ $$rc = 0 ] || failed="$$failed stepcheck"; \
+	echo "make all: step check done after $$((SECONDS - t0)) s (exit $$rc)" >&2; \
 	for f in params/studies/*.toml; do s=$$(basename "$$f" .toml); \
 	  MPLBACKEND=Agg $(PY) -m study sweep "$$s" --quick --analyze --no-progress; rc=$$?; \
 	  [ $$rc = 130 ] && exit 130; [ $$rc = 0 ] || failed="$$failed $$s"; \
 	  echo "make all: quick $$s done after $$((SECONDS - t0)) s (exit $$rc)" >&2; done; \
 	MPLBACKEND=Agg $(PY) -m study report; rc=$$?; [ $$rc = 0 ] || exit $$rc; \
 	echo "make all: finished in $$((SECONDS - t0)) s" >&2; \
-	if [ -n "$$failed" ]; then echo "make all: quick studies with a failed case or an error:$$failed" >&2; exit 1; fi
+	if [ -n "$$failed" ]; then echo "make all: jobs with a failed case or an error:$$failed" >&2; exit 1; fi
 
 replay: $(STAMP) ## the 3-D replay of a stored run [RUN=FOLDER, default reports/paper/] [MP4=1] -> FOLDER/replay.html, FOLDER/replay/
 	MPLBACKEND=Agg $(PY) -m study replay $(RUN) $(if $(MP4),--mp4)

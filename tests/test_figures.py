@@ -228,10 +228,10 @@ def test_vehicle_motion(df, k):
     assert res.number == 16 + k and res.name == f"fig{16 + k}_vehicle{k}_motion"
     assert res.title == f"Fig. {16 + k}: vehicle {k} position and orientation"
     # quantities of different scale on separate axes: x apart from y and z, yaw apart from roll and pitch
-    ax_x, ax_yz, ax_rp, ax_yaw = res.axes
-    assert all("[m]" in a.get_ylabel() for a in (ax_x, ax_yz)) and all("[deg]" in a.get_ylabel() for a in (ax_rp, ax_yaw))
+    ax_x, ax_y, ax_z, ax_rp, ax_yaw = res.axes
+    assert all("[m]" in a.get_ylabel() for a in (ax_x, ax_y, ax_z)) and all("[deg]" in a.get_ylabel() for a in (ax_rp, ax_yaw))
     assert ax_yaw.get_xlabel() == "t [s]"
-    for c, ax in (("x", ax_x), ("y", ax_yz), ("z", ax_yz)):
+    for c, ax in (("x", ax_x), ("y", ax_y), ("z", ax_z)):
         np.testing.assert_allclose(res.lines[c].get_ydata(), df[f"v{k}_{c}"])
         assert res.lines[c].axes is ax, f"{c} on the wrong panel"
     for c, ax in (("roll", ax_rp), ("pitch", ax_rp), ("yaw", ax_yaw)):

@@ -98,6 +98,28 @@ def write_grid_study(root):
     (an / "figures.json").write_text("[]")
 
 
+def write_seeds_study(root):
+    """A Monte Carlo study over seeds as the montecarlo analysis stores it (pass rates, margins)."""
+    s = root / "studies" / "seeds_quick"
+    an = s / "analysis"
+    an.mkdir(parents=True)
+    summary = {"study": "seeds_quick", "question": "How often does each claim hold over seeds?",
+               "design": "montecarlo", "scenario": "paper", "duration": None, "factors": [],
+               "metrics": ["final_distance_to_gd"], "seeds": [1, 2, 3, 4], "n_cases": 4, "n_done": 4, "n_failed": 0,
+               "completed": True, "expected_wall_time_s": 60.0, "wall_time_s": 50.0,
+               "command": "python -m study sweep seeds --quick", "provenance": {"git_commit": "abc"}}
+    (s / "summary.json").write_text(json.dumps(summary))
+    (s / "results.csv").write_text("case_id,seed,final_distance_to_gd,status\n"
+                                   + "".join(f"c{i},{i},{4.0 + 0.1 * i},done\n" for i in range(1, 5)))
+    (an / "passrates.csv").write_text("level,label,claim,n,passed,rate,low,high,failed\n"
+                                      "point,nominal,mission,4,3,0.75,0.3006,0.9544,0\n"
+                                      "point,nominal,final_sphere,4,4,1.0,0.5101,1.0,0\n")
+    (an / "margins.csv").write_text("point,claim,unit,n,min,p05,median,p95,max\n"
+                                    "nominal,final_sphere,m,4,0.25,0.26,0.4,0.5,0.52\n")
+    (an / "indices.csv").write_text("metric,factor,statistic,value\n")
+    (an / "figures.json").write_text("[]")
+
+
 def write_stale_bench(root):
     """A benchmark file written long ago for other parameter tables: the report must flag it."""
     import os
@@ -125,6 +147,7 @@ def stored(tmp_path_factory, params):
     metrics = write_paper_run(root, params)
     write_fake_study(root)
     write_grid_study(root)
+    write_seeds_study(root)
     write_stale_bench(root)
     return root, metrics
 
@@ -259,9 +282,10 @@ def test_each_stored_study_answers_with_every_factor_named(built):
     part = text[k:k + 4000]
     answer = part[part.index("Answer:"):]
     # the limit for every level of the other factor, the one outside the tested range said so
-    assert "layer = False: from speed = 0.4 m/s" in answer and "layer = True: not within the tested speed" in answer
+    assert "layer = False: from speed = 0.4 m/s" in answer, answer
+    assert "layer = True: above the tested range (not below at any speed up to 0.4 m/s)" in answer, answer
     # every factor named with the mean at each level, levels sorted by value (0.1, 0.2, 0.4)
-    assert "speed: 0.65 at 0.1 m/s, 0.7 at 0.2 m/s, 0.5 at 0.4 m/s" in answer, answer
+    assert "speed: 0.95 at 0.1 m/s, 0.7 at 0.2 m/s, 0.5 at 0.4 m/s" in answer, answer
     assert "layer: 0.6 at false, 0.833 at true" in answer, answer
 
 
@@ -420,3 +444,13 @@ def test_the_units_studies_print_are_those_the_metrics_carry(stored):
     written = {k: v["unit"] for k, v in metrics.items() if k != "provenance"}
     assert written == METRIC_UNITS, {k: (written.get(k), METRIC_UNITS.get(k)) for k in set(written) | set(METRIC_UNITS)
                                      if written.get(k) != METRIC_UNITS.get(k)}
+
+
+@pytest.mark.slow
+def test_the_claims_spread_over_seeds_is_shown_when_a_seeds_study_is_stored(built):
+    pdf, reader, pages, metrics = built
+    text = _flat("\n".join(pages))
+    k = text.rindex("The claims over seeds (study seeds_quick)")      # the section, not its contents line
+    part = text[k:k + 800]
+    assert "every claim (mission) 3 of 4 75 % (30-95 %)" in part, part
+    assert "every vehicle ends inside the sphere R 4 of 4 100 % (51-100 %) 0.25 / 0.4 / 0.52 m" in part, part

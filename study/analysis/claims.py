@@ -156,8 +156,9 @@ CLAIMS: tuple[Claim, ...] = (
           "the object's box (Table 8) must stay clear of the sphere",
           _per_obstacle("min_object_obstacle_clearance", "min_object_obstacle_clearance", float, 0.0)),
     Claim("smooth_acceleration", "The avoidance is smooth: the vehicles' acceleration stays small.", "<", "m/s^2",
-          "potential forces of tens of N on about 17 t (rigid plus added mass) give cm/s^2; 0.1 m/s^2 is an "
-          "order of magnitude above that and far below a jerky manoeuvre", _acceleration),
+          "potential forces of tens of N on tonnes of vehicles, arms and object (rigid plus added mass) give "
+          "cm/s^2; 0.1 m/s^2 is an order of magnitude above that and far below a jerky manoeuvre; judged from the "
+          "start of the desired motion (t_start) on", _acceleration),
     Claim("smooth_attitude", "The avoidance is smooth: roll and pitch stay small.", "<", "rad",
           "0.1 rad (about 6 deg) of roll or pitch", _tilt),
     Claim("grasps_hold", "The rigid grasps hold.", "<", "m or rad",

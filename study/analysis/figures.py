@@ -564,34 +564,35 @@ def fig17_20_vehicle_motion(df, k: int) -> FigureResult:
     prefix = f"v{k}"
     _require(df, ["t"] + [f"{prefix}_{c}" for c in _AXES_XYZ + ("roll", "pitch", "yaw")])
     t = _col(df, "t")
-    # four panels: x (tens of metres) apart from y and z (metres), yaw (tens of degrees) apart from the roll and
-    # pitch (tenths of a degree) the smoothness claim is about
-    fig, (ax_x, ax_yz, ax_rp, ax_yaw) = _new_figure((_W, 7.4), nrows=4, sharex=True)
-    ax_p, ax_a = ax_x, ax_rp
+    # five panels: x (tens of metres), y and z (decimetres of change) each on its own axis, and yaw (degrees)
+    # apart from the roll and pitch (tenths of a degree) the smoothness claim is about
+    fig, (ax_x, ax_y, ax_z, ax_rp, ax_yaw) = _new_figure((_W, 8.0), nrows=5, sharex=True)
+    panels = (ax_x, ax_y, ax_z, ax_rp, ax_yaw)
     lines = {}
-    (lines["x"],) = ax_x.plot(t, _col(df, f"{prefix}_x"), color=_COMPONENT_COLOURS["x"], ls="-", label="x (north)")
-    for c, text in (("y", "y (east)"), ("z", "z (down)")):
-        (lines[c],) = ax_yz.plot(t, _col(df, f"{prefix}_{c}"), color=_COMPONENT_COLOURS[c], ls=_COMPONENT_STYLES[c],
-                                 label=text)
+    for c, text, ax in (("x", "x (north)", ax_x), ("y", "y (east)", ax_y), ("z", "z (down)", ax_z)):
+        (lines[c],) = ax.plot(t, _col(df, f"{prefix}_{c}"), color=_COMPONENT_COLOURS[c], ls=_COMPONENT_STYLES[c],
+                              label=text)
     for (c, text), colour in zip(_ANGLES, _COMPONENT_COLOURS.values()):
         ax = ax_yaw if c == "yaw" else ax_rp
         (lines[c],) = ax.plot(t, _unwrap_deg(df[f"{prefix}_{c}"]), color=colour, ls=_ANGLE_STYLES[c], label=text)
     for (j, tj), style in zip(_nearest_obstacle_times(df, k).items(), _OBSTACLE_MARK_STYLES):
-        for n, ax in enumerate((ax_x, ax_yz, ax_rp, ax_yaw)):
+        for n, ax in enumerate(panels):
             vl = ax.axvline(tj, color="0.35", ls=style, lw=1.0,
                             label=f"nearest to obstacle {j} (t = {tj:.0f} s)" if n == 0 else None)
             lines.setdefault(f"nearest_obstacle{j}", vl)
     ax_x.set_ylabel("x [m]")
-    ax_yz.set_ylabel("y, z [m]")
+    ax_y.set_ylabel("y [m]")
+    ax_z.set_ylabel("z [m]")
     ax_rp.set_ylabel("roll, pitch [deg]")
     ax_yaw.set_ylabel("yaw [deg]")
     ax_yaw.set_xlabel("t [s]")
     ax_x.set_title("position (world NED) and orientation (ZYX Euler angles, unwrapped)", fontsize=8)
-    for ax in (ax_x, ax_yz, ax_rp, ax_yaw):
+    for ax in panels:
         _finish_axes(ax, loc="best")
+        ax.ticklabel_format(axis="y", useOffset=False)
     ax_x.set_xlim(t[0], t[-1])
     fig.suptitle(f"Fig. {16 + k}: vehicle {k} position and orientation", fontsize=9.5)
-    return _result(f"fig{16 + k:02d}_vehicle{k}_motion", 16 + k, fig, (ax_x, ax_yz, ax_rp, ax_yaw), lines)
+    return _result(f"fig{16 + k:02d}_vehicle{k}_motion", 16 + k, fig, panels, lines)
 
 
 # ----------------------------------------------------------------------------
@@ -1017,7 +1018,10 @@ def series_figure(t, panels, *, title=None, xlabel="t [s]", height=None, name="s
     t = np.asarray(t, float)
     for ax, panel in zip(axes, panels):
         for k, (label, y) in enumerate(panel["series"].items()):
-            (lines[label],) = ax.plot(t, np.asarray(y, float), label=label, **_style(k, len(t)))
+            y = np.asarray(y, float)
+            if panel.get("ylim"):                   # outside the shown range: not drawn (no stray markers)
+                y = np.where((y < panel["ylim"][0]) | (y > panel["ylim"][1]), np.nan, y)
+            (lines[label],) = ax.plot(t, y, label=label, **_style(k, len(t)))
         if panel.get("hline"):
             value, hl = panel["hline"]
             ax.axhline(value, color="0.2", ls=(0, (6, 3)), lw=1.0, label=hl)

@@ -474,7 +474,8 @@ def schematic_figure(df, sc, p):
     from mbs_models.rotations import rpy_to_rotation
     from study.analysis.metrics import n_vehicles
 
-    fig = Figure(figsize=(6.6, 4.6), layout="constrained")
+    from study.analysis.figures import PRINT_WIDTH_IN
+    fig = Figure(figsize=(PRINT_WIDTH_IN, 4.9), layout="constrained")
     ax = fig.add_subplot()
     row = df.iloc[0]
 
@@ -512,7 +513,7 @@ def schematic_figure(df, sc, p):
     ax.set_xlabel("x (north) [m]")
     ax.set_ylabel("y (east) [m]")
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=3, fontsize=7.5, frameon=False)
     ax.set_title("t = 0, seen from above (z down, into the page)", fontsize=9)
     return fig
 
@@ -766,9 +767,7 @@ class _Doc:
             w = h * w_pt / h_pt
         pdf.set_font("dejavu", "I", 8.5)
         cap_h = 5 * (1 + len(caption) // 105) + 4
-        avail = pdf.page_break_trigger - pdf.get_y() - cap_h
-        if h > avail >= 0.6 * h:                  # shrink a little rather than leave most of a page empty
-            w, h = w * avail / h, avail
+        # never shrunk to fill the rest of a page: figures of one kind keep one width (and font size)
         if pdf.will_page_break(h + cap_h):
             pdf.add_page()
         if bookmark:
@@ -1218,18 +1217,21 @@ def outside_rows(m: dict, p) -> list[list[str]]:
                         ("the claim checks the rms only" if key == "world_position" else "grasp geometry")])
     acc = v("max_vehicle_acceleration_startup")
     if acc is not None:
+        moving = v("max_vehicle_acceleration")
+        more = ("larger: the start-up transient" if moving is not None and acc > 1.05 * moving else
+                "the same: no start-up transient shows")
         out.append(["largest vehicle acceleration over the whole run", f"{_fmt(acc)} m/s²",
                     f"the smoothness claim is judged from the start of the desired motion (t_start) on, where it is "
-                    f"{_fmt(v('max_vehicle_acceleration'))} m/s²; the start-up transient of the arm servos is larger"])
+                    f"{_fmt(moving)} m/s²; over the whole run it is {more}"])
     fd = v("final_distance_to_gd")
     if fd:
         R = float(p.vehicle_vehicle.R)
-        out.append(["final distance to G_d, farthest vehicle", f"{_fmt(max(fd))} m",
+        out.append(["final distance to G_d, farthest vehicle", f"{_fmt(max(fd), 4)} m",
                     f"against R = {R:g} m (Table 1): margin {_fmt(R - max(fd))} m"])
     dmin = v("min_vehicle_vehicle_distance")
     if dmin is not None:
         dc = float(p.vehicle_vehicle.d_c)
-        out.append(["closest vehicle pair", f"{_fmt(dmin)} m", f"against d_c = {dc:g} m (Table 1), below which the "
+        out.append(["closest vehicle pair", f"{_fmt(dmin, 4)} m", f"against d_c = {dc:g} m (Table 1), below which the "
                     f"collision potential acts: margin {_fmt(dmin - dc)} m"])
     at = v("arrival_time")
     if at is not None:
@@ -1282,8 +1284,8 @@ def _scenario_model_page(doc: _Doc, data: ReportData, figdir: Path):
     inline_svg_uses(path)
     doc.figure(path, "Fig. M1. The swarm and the object at t = 0 from above, drawn from the stored initial "
                "configuration and the tables; vehicle numbers at the hull centres.", max_height=100)
-    doc.para("Not modelled: " + "; ".join(f"{a.lower()} ({b.split(';')[0].split(':')[0]})" for a, b, _ in NOT_MODELLED)
-             + ". Details in Limitations.", size=7.5)
+    doc.para("Not modelled (each with what stands in its place in Limitations): "
+             + ", ".join(a.lower() for a, _, _ in NOT_MODELLED) + ".", size=7.5)
 
 
 def _figures_section(doc: _Doc, data: ReportData, figdir: Path):
@@ -1361,13 +1363,13 @@ def _stills(doc: _Doc, data: ReportData, figdir: Path):
     scene = replay.build_scene(run, rows=[r for _, r, _ in instants])
     index = {int(r): f for f, r in enumerate(scene.rows)}
     for k, (name, row, caption) in enumerate(instants, start=1):
-        res = replay.draw_still(scene, index[row], "oblique", caption=caption)
+        res = replay.draw_still(scene, index[row], "above", caption=caption)
         from study.analysis.figures import PRINT_WIDTH_IN
         w, h = replay.STILL_SIZE_PX
         res.figure.set_size_inches(PRINT_WIDTH_IN, PRINT_WIDTH_IN * h / w)   # fonts print at their size
         path = figdir / f"still_{name}.png"
         res.figure.savefig(path, dpi=200)
-        doc.figure(path, f"Fig. S{k}. The swarm with its arms at its {caption}; oblique view.",
+        doc.figure(path, f"Fig. S{k}. The swarm with its arms at its {caption}; seen from above.",
                    bookmark=f"Fig. S{k}", max_height=110)
 
 
@@ -1406,24 +1408,51 @@ def _studies_section(doc: _Doc, data: ReportData):
 
 
 def _seeds_section(doc: _Doc, data: ReportData):
-    """The spread of the claims over seeds, when a Monte Carlo seeds study is stored."""
+    """The spread of the claims over seeds, when a Monte Carlo seeds study is stored.
+
+    Reads the study's ``analysis/passrates.csv`` (claim, runs, passed, rate and its 95 % Wilson interval) and
+    ``analysis/margins.csv`` (the least row's margin per run: min, median, max, in the claim's unit), as the
+    ``montecarlo`` analysis writes them; without them, the spread of the stored metrics over the seeds."""
+    import pandas as pd
     s = _study(data, "seeds")
-    if s is None or s.results is None:
+    if s is None:
         doc.para("Spread over seeds: no seeds study is stored, so every claim above rests on one seed of one "
-                 "scenario.", size=8.5)
+                 "scenario (`make sweep STUDY=seeds` runs it).", size=8.5)
+        return
+    doc.heading(f"The claims over seeds (study {s.name})", level=1)
+    an = s.folder / "analysis"
+    rates = margins = None
+    try:
+        rates = pd.read_csv(an / "passrates.csv")
+        margins = pd.read_csv(an / "margins.csv")
+    except (OSError, ValueError):
+        pass
+    if rates is not None and len(rates):
+        pts = rates[rates.level == "point"] if "level" in rates.columns else rates
+        mg = {} if margins is None else {r.claim: r for r in margins.itertuples()}
+        body = []
+        for r in pts.itertuples():
+            m = mg.get(r.claim)
+            spread = (f"{_fmt(m.min)} / {_fmt(m.median)} / {_fmt(m.max)} {unit_text(str(m.unit))}"
+                      if m is not None else "-")
+            body.append([CLAIM_SHORT.get(r.claim, "every claim (mission)" if r.claim == "mission" else r.claim),
+                         f"{int(r.passed)} of {int(r.n)}", f"{100 * r.rate:.0f} % ({100 * r.low:.0f}-{100 * r.high:.0f} %)",
+                         spread])
+        doc.table(None, ["claim", "runs passed", "pass rate (95 % Wilson interval)", "margin min / median / max"],
+                  body, (62, 24, 42, 42), size=7)
+        return
+    if s.results is None:
+        doc.para("The seeds study is stored without results.", size=8.5)
         return
     df = s.results[s.results.status == "done"]
-    metrics = [m for m in s.summary.get("metrics", []) if m in df.columns]
-    if not metrics:
-        return
     rows = []
-    for m in metrics:
+    for m in [m for m in s.summary.get("metrics", []) if m in df.columns]:
         x = df[m].astype(float)
         x = x[np.isfinite(x)]
         if len(x):
-            rows.append([m, str(len(x)), _fmt(float(x.min())), _fmt(float(np.median(x))), _fmt(float(x.max()))])
-    doc.table(f"Spread of the metrics over the seeds of study {s.name}", ["metric", "seeds", "min", "median", "max"],
-              rows, (80, 18, 24, 24, 24), size=7)
+            rows.append([m, str(len(x)), _fmt(float(x.min())), _fmt(float(np.median(x))), _fmt(float(x.max())),
+                         unit_text(_metric_unit(m))])
+    doc.table(None, ["metric", "seeds", "min", "median", "max", "unit"], rows, (74, 14, 22, 22, 22, 16), size=7)
 
 
 def factor_axis(f: dict) -> str:
@@ -1431,29 +1460,62 @@ def factor_axis(f: dict) -> str:
     return f"{f['name']} [{unit}]" if unit else f["name"]
 
 
+def _unit_suffix(unit: str) -> str:
+    """' m/s' after a level; nothing for a dimensionless factor ('1', or '1 (1 closed box, ...)')."""
+    unit = (unit or "").strip()
+    return "" if not unit or unit == "1" or unit.startswith("1 ") else f" {unit}"
+
+
 def study_answer(s: StudyData) -> list[str]:
     """Sentences answering a stored study's question with numbers, naming every factor.
 
-    From the indices of its analysis when it has sensitivity indices (Morris mu*, Sobol ST, OAT range),
-    else from the stored results table (the mean of the first metric at each level of every factor), and
-    the limit rows of the analysis when the study states a limit.
+    * a limit (``[limit]``): where the metric falls below its bound, for every level of the other factors,
+      saying when the limit lies below or above the tested range;
+    * a search (optuna): the best feasible gains against the paper's, and the metrics of both;
+    * sensitivity indices (Morris mu*, Sobol ST): every factor with its index, largest first;
+    * otherwise (grid, one at a time): the mean of the question's metric at each level of every factor,
+      levels sorted by value, from the analysis' level rows (which hold the base case at the paper's level)
+      or the results table.
     """
     sm = s.summary
     factors = sm.get("factors", [])
     names = [f["name"] for f in factors]
     metrics = sm.get("metrics", [])
+    units = {f["name"]: _unit_suffix(f.get("unit", "")) for f in factors}
     out = []
     lim = [r for r in s.indices if r.get("statistic") == "first_below"]
     if lim and sm.get("limit"):
         spec = sm["limit"]
-        unit = next((f.get("unit") for f in factors if f["name"] == spec["along"]), "") or ""
+        along = spec["along"]
+        fa = next((f for f in factors if f["name"] == along), {})
+        levels = sorted(float(v) for v in (fa.get("values") or []))
         parts = []
         for r in lim:
             label = r["factor"].split("(", 1)[-1].rstrip(")")
             x = float(r["value"]) if r.get("value") not in (None, "") else float("nan")
-            parts.append(f"{label}: " + (f"from {spec['along']} = {_fmt(x)} {unit}" if math.isfinite(x)
-                                         else f"not within the tested {spec['along']}"))
-        out.append(f"Limit: {spec['metric']} falls below {_fmt(spec['below'])} " + "; ".join(parts) + ".")
+            u = units.get(along, "")
+            if not math.isfinite(x):
+                parts.append(f"{label}: above the tested range (not below at any {along} up to "
+                             f"{_fmt(levels[-1]) if levels else '-'}{u})")
+            elif levels and x <= levels[0]:
+                parts.append(f"{label}: at or below the tested range (below already at the lowest {along}, "
+                             f"{_fmt(x)}{u})")
+            else:
+                parts.append(f"{label}: from {along} = {_fmt(x)}{u}")
+        out.append(f"Limit: {spec['metric']} falls below {_fmt(spec['below'])} - " + "; ".join(parts) + ".")
+    best = {r["factor"]: r for r in s.indices if r.get("metric") == "gain" and r.get("statistic") == "best"}
+    if best:
+        paper = {r["factor"]: r for r in s.indices if r.get("metric") == "gain" and r.get("statistic") == "paper"}
+        out.append("Best feasible trial: " + ", ".join(
+            f"{n} = {_fmt(float(best[n]['value']))}{units.get(n, '')} (paper {_fmt(float(paper[n]['value']))})"
+            for n in names if n in best and n in paper) + ".")
+        vals = {(r["factor"], r["metric"]): float(r["value"]) for r in s.indices if r.get("statistic") == "value"
+                and r.get("factor") in ("(best trial)", "(paper gains)")}
+        parts = [f"{m} {_fmt(vals[('(best trial)', m)])} against {_fmt(vals[('(paper gains)', m)])}"
+                 for m in metrics if ("(best trial)", m) in vals and ("(paper gains)", m) in vals]
+        if parts:
+            out.append("Best trial against the paper's gains: " + "; ".join(parts) + ".")
+        return out
     stat = _main_statistic([r for r in s.indices if r.get("factor") in names])
     if stat in ("ST", "mu_star", "S1"):
         for m in metrics[:3]:
@@ -1468,32 +1530,46 @@ def study_answer(s: StudyData) -> list[str]:
                 vals.sort(key=lambda t: -abs(t[0]) if math.isfinite(t[0]) else 0)
                 out.append(f"For {m}, the factors by {stat}: " + ", ".join(f"{n} {_fmt(v)}" for v, n in vals) + ".")
         return out
-    df = s.results
-    if df is None or not metrics:
+    m = sm["limit"]["metric"] if sm.get("limit") else (metrics[0] if metrics else None)
+    if m is None:
         return out
-    ok = df[df.status == "done"] if "status" in df.columns else df
-    m = sm["limit"]["metric"] if sm.get("limit") else metrics[0]
-    if m not in ok.columns:
-        return out
+    level_rows = {}
+    for r in s.indices:
+        if r.get("metric") == m and r.get("statistic") == "value" and "=" in r.get("factor", "") \
+                and "," not in r["factor"]:
+            name, lvl = r["factor"].split("=", 1)
+            if name in names:
+                level_rows.setdefault(name, []).append((lvl, float(r["value"])))
     parts = []
+    df = s.results
+    ok = None if df is None else (df[df.status == "done"] if "status" in df.columns else df)
     for f in factors:
         col = f["name"]
-        if col not in ok.columns:
+        if col in level_rows:
+            pairs = level_rows[col]
+        elif ok is not None and col in ok.columns and m in ok.columns:
+            g = ok.groupby(col)[m].mean()
+            pairs = [(_level(k), float(v)) for k, v in g.items()]
+        else:
             continue
-        g = ok.groupby(col)[m].mean()
-        if g.empty:
-            continue
-        try:
-            g = g.sort_index(key=lambda ix: ix.astype(float))
-        except (TypeError, ValueError):
-            g = g.sort_index()
-        unit = f.get("unit") or ""
-        parts.append(f"{col}: " + ", ".join(f"{_fmt(v)} at {_level(k)}{(' ' + unit) if unit and unit != '1' else ''}"
-                                           for k, v in g.items()))
+        pairs = sorted(pairs, key=lambda kv: _sort_key(kv[0]))
+        parts.append(f"{col}: " + ", ".join(f"{_fmt(v)} at {k}{units.get(col, '')}" for k, v in pairs))
     if parts:
-        out.append(f"Mean {m} at each level of every factor (the others averaged over their levels): "
-                   + "; ".join(parts) + ".")
+        out.append(f"Mean {m} [{unit_text(_metric_unit(m))}] at each level of every factor (the others at their "
+                   f"base values or averaged over their levels): " + "; ".join(parts) + ".")
     return out
+
+
+def _metric_unit(m: str) -> str:
+    from study.analysis.metrics import metric_unit
+    return metric_unit(m) or "1"
+
+
+def _sort_key(v):
+    try:
+        return (0, float(v), "")
+    except (TypeError, ValueError):
+        return (1, 0.0, str(v))
 
 
 def _level(v) -> str:
@@ -1530,7 +1606,7 @@ def _one_study(doc: _Doc, s: StudyData):
     for k, f in enumerate(s.figures, start=1):
         if f.get("path") is None:
             continue
-        doc.figure(f["path"], f"Fig. {s.base}-{k}. {f.get('caption', '')}", max_width=150, max_height=105)
+        doc.figure(f["path"], f"Fig. {s.base}-{k}. {f.get('caption', '')}", max_height=120)
 
 
 def _sorted_levels(values):
