@@ -170,7 +170,9 @@ def built(stored):
 def _flat(text: str) -> str:
     """The text with its line breaks as spaces; a line break at a zero-width space (where a long
     identifier may break, after '_', '.', '/' or ':') joins the two halves again."""
+    import re
     text = text.replace("\u200b\n", "").replace("\u200b", "")
+    text = re.sub(r"([_/])\n(?=\w)", r"\1", text)     # fpdf2 drops the zero-width space where it breaks
     return " ".join(text.split())
 
 

@@ -34,7 +34,7 @@ METRIC_UNITS = {
     "force_share_by_vehicle": "1", "polygon_force_cv": "1", "max_roll_pitch": "rad",
     "max_vehicle_acceleration": "m/s^2", "max_vehicle_acceleration_startup": "m/s^2", "estimation_error": "m",
     "arrival_time": "s", "control_effort": "N", "grasp_force": "N", "grasp_torque": "N m",
-    "max_thruster_force": "N", "acoustic_load": "byte/s",
+    "max_thruster_force": "N", "acoustic_load": "byte/s", "sonar_clutter": "1, s, N",
 }
 
 

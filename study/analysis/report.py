@@ -1645,6 +1645,10 @@ def _performance_section(doc: _Doc, data: ReportData, figdir: Path):
                  "(the run's rate counts the whole mission from the settled start, the benchmark a stretch after a "
                  "warm-up of the same length) and were measured at different times on a shared 2-core machine; "
                  "only ratios measured within one benchmark run compare.")
+    if not b:
+        text += (" No benchmark is stored, so where the time goes is not shown: `make bench` (about 5 min) times the "
+                 "solver, fluid loads, the vehicles' software and recording apart, and the cost with 4, 6 and 8 "
+                 "vehicles.")
     doc.para(text, size=8.5)
     if b:
         rows = [[label, f"{_fmt(b[k])} {unit}"] for k, (label, unit) in BENCH_QUANTITIES.items() if k in b]
@@ -1788,8 +1792,9 @@ def _provenance_appendix(doc: _Doc, data: ReportData):
     doc.table("The paper run", ["item", "value"], rows, (45, 125), size=7.5)
     now = data.parameters.digest()
     if now != pv.get("parameters_sha256"):
-        doc.para(f"Warning: today's parameter tables have digest {now}, not the one stored with the run. The tables "
-                 "printed are today's; the results are those of the stored run.", style="B", size=8.5)
+        doc.para(f"Warning: today's parameter tables have digest {now[:12]}, not the {str(pv.get('parameters_sha256'))[:12]} "
+                 "stored with the run. The tables printed are today's; the results are those of the stored run.",
+                 style="B", size=8.5)
     stale = [d for d in data.dated if d.is_stale]
     doc.para(f"Every stored input the report read, when it was written (UTC) and by which command; "
              f"{len(stale)} of {len(data.dated)} are older than the tables or the code they describe (STALE: rerun "
