@@ -25,6 +25,7 @@ import functools
 import json
 import os
 import shutil
+import socket
 import sys
 import time
 from pathlib import Path
@@ -216,6 +217,18 @@ def pid_alive(pid: int) -> bool:
     except PermissionError:
         return True
     return True
+
+
+def settle_running(summary: dict) -> dict:
+    """A study summary left 'running' by a process of this host that no longer exists (killed with
+    SIGKILL, out of memory, the machine restarted) says so in its ``failure``; others are returned
+    as they are. Every reader of a study's ``summary.json`` goes through this."""
+    pid = summary.get("running_pid")
+    if (summary.get("failure") == "running" and isinstance(pid, int)
+            and summary.get("running_host") == socket.gethostname() and not pid_alive(pid)):
+        summary = {**summary, "failure": f"process {pid} ended before the study completed (killed or "
+                                         "crashed); running the study again finishes it"}
+    return summary
 
 
 def _mark_stale(target: Path) -> None:

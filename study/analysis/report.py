@@ -53,7 +53,7 @@ import numpy as np
 
 from study.analysis import claims as claims_mod
 from study import paths
-from study.outputs import follow_umask
+from study.outputs import follow_umask, settle_running
 
 __all__ = ["ReportInputError", "build", "gather", "PAPER_TABLES", "FIGURE_SENTENCES", "NOT_MODELLED",
            "model_counts", "SOLVER"]
@@ -237,6 +237,7 @@ def _read_studies(missing) -> list[StudyData]:
         summary = _read_json(s_path, missing, f"make sweep STUDY={folder.name}")
         if summary is None:
             continue
+        summary = settle_running(summary)            # a study killed while running says so
         sd = StudyData(name=str(summary.get("study", folder.name)), folder=folder, summary=summary)
         if (folder / "results.csv").is_file():
             import pandas as pd

@@ -27,7 +27,7 @@ from pathlib import Path
 import pandas as pd
 
 from study import paths
-from study.outputs import pid_alive, write_bytes_atomic, write_json_atomic
+from study.outputs import settle_running, write_bytes_atomic, write_json_atomic
 
 
 def study_dir(name: str) -> Path:
@@ -232,15 +232,8 @@ class Store:
         _write_json(self.dir / "summary.json", summary)
 
     def read_summary(self) -> dict:
-        """The study's summary; one left 'running' by a process of this host that no longer exists (killed
-        with SIGKILL, out of memory, the machine restarted) says so in its ``failure``."""
-        summary = json.loads((self.dir / "summary.json").read_text())
-        pid = summary.get("running_pid")
-        if (summary.get("failure") == "running" and isinstance(pid, int)
-                and summary.get("running_host") == socket.gethostname() and not pid_alive(pid)):
-            summary["failure"] = (f"process {pid} ended before the study completed (killed or crashed); "
-                                  "running the study again finishes it")
-        return summary
+        """The study's summary (one whose process died while running says so: :func:`settle_running`)."""
+        return settle_running(json.loads((self.dir / "summary.json").read_text()))
 
     def read_table(self) -> pd.DataFrame:
         return pd.read_parquet(self.dir / "results.parquet")
