@@ -59,6 +59,7 @@ def gps_chain(params):
         t = k * dt
         w.surface_step(t, np.vstack([veh, w.surface_vehicle_position(t)]))
         w.t_prev = t
+        w.network.release(t)                                    # the copies arrived by t reach the inboxes
         agent._read_inbox(t, R, np.zeros(3), np.eye(3), veh[0][2])   # G_d and the USBL fix of vehicle 1 (depth)
         agent._prop.predict(t, np.zeros(2))                     # the vehicle is at rest
         gd = agent._desired_position(t)

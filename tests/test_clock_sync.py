@@ -87,6 +87,7 @@ def _run(p: NetworkParameters, offsets, drifts, beacons: bool, duration=40.0) ->
                 else:
                     network.send(ts, SURFACE, None, "gd", np.zeros(6), positions)
         h_surface = end
+        network.release(t)
         for i in range(n):
             now = local(i, t)
             for m in network.inbox(i).pop_due(now):

@@ -1,6 +1,8 @@
 """Acoustic network: parameter table, schedule, timing, losses, inbox isolation, bandwidth."""
 from __future__ import annotations
 
+import gc
+
 import dataclasses
 import math
 
@@ -247,6 +249,7 @@ def test_late_overlap_destroys_an_earlier_copy_in_flight(net_params, rng):
     (first,) = net.send(0.0, 0, 3, "position", [1, 2, 3], POSITIONS)   # 30 m: heard at 3 from 20 ms
     air = p.airtime("position")
     net.send(0.5 * air, 2, 3, "position", [4, 5, 6], POSITIONS)        # 10 m: overlaps it at vehicle 3
+    net.release(10.0)
     assert net.inbox(3).pop_due(10.0) == []
     df = net.log_frame()
     assert set(df[df.receiver == 3].event) == {"collision"}
@@ -414,11 +417,25 @@ def test_inbox_holds_only_its_own_queue(net_params, rng):
     assert public == ["pop_due"]
     net.send(0.0, 0, None, "position", [7, 7, 7], POSITIONS)
     net.send(0.0, 0, 2, "relay_fix", [1, 1, 1, 0], POSITIONS)
+    # in flight, a message is nowhere the inbox can reach: its queue stays empty until the copy has arrived
+    assert state["_queue"] == [] and box.pop_due(10.0) == []
+    seen, todo = set(), [box]
+    while todo:                                    # everything the inbox object refers to, transitively
+        obj = todo.pop()
+        if id(obj) in seen or isinstance(obj, type):
+            continue
+        seen.add(id(obj))
+        assert not isinstance(obj, Message), "a message in flight is reachable from the inbox"
+        todo.extend(gc.get_referents(obj))
+    net.release(10.0)
     got = box.pop_due(10.0)
     assert len(got) == 1 and got[0].payload[0] == 7.0  # not vehicle 2's relay
+    net.release(10.0)
     assert len(net.inbox(2).pop_due(10.0)) == 2
     # queued items hold messages only (no back reference to the network)
     net.send(20.0, 0, 1, "position", [0, 0, 0], POSITIONS)
+    net.release(30.0)
+    assert len(state["_queue"]) == 1
     for item in state["_queue"]:
         assert all(not isinstance(x, AcousticNetwork) for x in item)
         assert all(not isinstance(v, AcousticNetwork) for v in vars(item[2]).values())
@@ -431,6 +448,7 @@ def test_outbox_relay_hook(net_params, rng):
     with pytest.raises(ValueError):
         out.post("gd", [0, 0, 0])
     net.send(0.0, SURFACE, 0, "usbl_fix", [1.0, 2.0, 3.0, 0.0], POSITIONS)
+    net.release(5.0)
     (fix,) = net.inbox(0).pop_due(5.0)
     out.post("relay_fix", fix.payload)
     sent = net.flush(5.0, POSITIONS)

@@ -114,15 +114,17 @@ def _pop_due(heap: list, t: float) -> list[Message]:
 class Inbox:
     """A vehicle's view of the network: its own incoming queue and nothing else.
 
-    The only state is the vehicle's own queue of messages in flight; the inbox has
-    no reference to the network, to the true positions or to any other queue.
-    Messages still in flight are not visible (there is no length or peek).
+    The only state is the vehicle's own queue of messages that have *arrived*; the inbox
+    has no reference to the network, to the true positions, to the messages still in flight
+    (the network keeps those in its own queue and moves each here once it has arrived,
+    :meth:`study.world.channel.AcousticNetwork.release`) or to any other queue.
 
     Parameters
     ----------
     queue : list
-        The vehicle's heap of ``(t_received, seq, Message)`` keyed by the vehicle's own clock,
-        shared with the network that fills it.
+        The vehicle's heap of ``(t_received, seq, Message, alive)`` keyed by the vehicle's own clock,
+        which the network fills with arrived copies. (The world's own readers, the USBL transponder
+        and the surface vehicle, use this class over their in-flight queues.)
     """
 
     def __init__(self, queue: list):

@@ -217,11 +217,14 @@ class AcousticNetwork:
         self._rng = rng
         self._clock = clock if clock is not None else (lambda node, t: t)
         self._true_time = true_time if true_time is not None else (lambda node, local: local)
+        # copies in flight to each vehicle, keyed by its clock: the network's own, never the agent's
         self._queues: list[list] = [[] for _ in range(self.n_vehicles)]
+        # copies that have arrived (moved by release): the only queue a vehicle's inbox holds
+        self._arrived: list[list] = [[] for _ in range(self.n_vehicles)]
         self._transponder_queues: list[list] = [[] for _ in range(self.n_vehicles)]
         self._surface_queue: list = []
         self._requests: list[deque] = [deque() for _ in range(self.n_vehicles)]
-        self._inboxes = [Inbox(q) for q in self._queues]
+        self._inboxes = [Inbox(q) for q in self._arrived]
         self._transponders = [Inbox(q) for q in self._transponder_queues]
         self._surface_inbox = Inbox(self._surface_queue)
         self._outboxes = [Outbox(q) for q in self._requests]
@@ -441,13 +444,28 @@ class AcousticNetwork:
         """Number of addressed copies lost to collisions (overlap or half duplex) so far."""
         return sum(1 for r in self.log if r.event == "collision")
 
+    def release(self, t: float) -> None:
+        """Hand every copy that has arrived by true time ``t`` to its vehicle's inbox.
+
+        A copy in flight stays in the network's own queue, which no inbox references: an agent can
+        reach a message only once it has arrived (on the receiver's clock at ``t``). A copy that has
+        arrived is final: any later transmission starts at or after ``t`` and can no longer overlap
+        a reception that ended by then. The world calls this before the agents' step.
+        """
+        for i, (q, box) in enumerate(zip(self._queues, self._arrived)):
+            local = float(self._clock(i, t))
+            while q and q[0][0] <= local:
+                entry = heapq.heappop(q)
+                if entry[3]:                                    # not destroyed by a collision
+                    heapq.heappush(box, [entry[0], entry[1], entry[2], True])
+
     def deliver(self, t: float) -> dict[int, list[Message]]:
         """Pop every message arrived by ``t``, per receiver.
 
         Parameters
         ----------
         t : float
-            Current true time (s); each queue is popped with its vehicle's clock at ``t``.
+            Current true time (s); each queue is released and popped with its vehicle's clock at ``t``.
 
         Returns
         -------
@@ -456,11 +474,12 @@ class AcousticNetwork:
             arrival order. This drains the same queues as the inboxes: a message
             is returned once, by whichever is called first.
         """
-        return {i: _pop_due(q, float(self._clock(i, t))) for i, q in enumerate(self._queues)}
+        self.release(t)
+        return {i: _pop_due(q, float(self._clock(i, t))) for i, q in enumerate(self._arrived)}
 
     def in_flight(self) -> int:
-        """Number of message copies sent but not yet popped."""
-        return sum(1 for q in self._queues for e in q if e[3])
+        """Number of message copies sent but not yet popped (in flight, or arrived and not yet read)."""
+        return sum(1 for qs in (self._queues, self._arrived) for q in qs for e in q if e[3])
 
     # ------------------------------------------------------------------ accounting
     def bandwidth(self, t_end: float, t_start: float = 0.0) -> dict[int, Bandwidth]:

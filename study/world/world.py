@@ -272,6 +272,7 @@ class World:
         p = self.p
         g, rho = p.environment.g, p.environment.rho_w
         first = self.t_prev is None
+        self.network.release(t)               # the copies arrived by now reach the inboxes; the rest stay in flight
         for i, agent in enumerate(self.agents):
             T = truth["poses"][i]
             R, pos = T[:3, :3], T[:3, 3]
