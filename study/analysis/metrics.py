@@ -128,6 +128,44 @@ def lateral_deviation(df: pd.DataFrame, trajectory, centre, window: float) -> fl
     return float(lateral[near].max()) if np.any(near) else float("nan")
 
 
+def tilt_acceleration_slope(df: pd.DataFrame, g: float, t_from: float = 0.0) -> dict:
+    """How much of the horizontal acceleration the attitude filters take for tilt (from stored columns).
+
+    A filter that levels on the accelerometer sees the apparent vertical ``g_E - a`` and tilts its estimate
+    of down by ``-a_h / g`` (small angles). Per vehicle and period (from ``t_from`` on), ``x = -a_h / g``
+    (``a`` from second differences of the true positions, world horizontal components) and ``y`` the
+    horizontal components of the estimated down direction seen in the true world frame,
+    ``R_true R_est^T e_z``; the slope is the least-squares ``y = s x`` through the origin over every
+    vehicle and both axes (1: the estimate follows the apparent vertical fully; 0: not at all), with the
+    correlation of x and y and the rms of each.
+    """
+    t = df["t"].to_numpy(float)
+    n = n_vehicles(df)
+    xs, ys = [], []
+    keep = np.flatnonzero(t >= t_from)
+    keep = keep[(keep > 0) & (keep < len(t) - 1)]
+    for i in range(1, n + 1):
+        P = positions(df, i)
+        a = np.zeros_like(P)
+        dt = np.diff(t)
+        v = np.diff(P, axis=0) / dt[:, None]
+        a[1:-1] = np.diff(v, axis=0) / (0.5 * (dt[1:] + dt[:-1]))[:, None]
+        true = df[[f"v{i}_roll", f"v{i}_pitch", f"v{i}_yaw"]].to_numpy(float)
+        est = df[[f"v{i}_est_roll", f"v{i}_est_pitch", f"v{i}_est_yaw"]].to_numpy(float)
+        for k in keep:
+            if not np.all(np.isfinite(est[k])):
+                continue
+            d = rpy_to_rotation(true[k]) @ rpy_to_rotation(est[k])[2]
+            xs.append(-a[k, :2] / g)
+            ys.append(d[:2])
+    if not xs:
+        return {"slope": float("nan"), "correlation": float("nan"), "rms_tilt_error": float("nan"),
+                "rms_acceleration_over_g": float("nan")}
+    x, y = np.concatenate(xs), np.concatenate(ys)
+    return {"slope": float(x @ y / (x @ x)), "correlation": float(np.corrcoef(x, y)[0, 1]),
+            "rms_tilt_error": float(np.sqrt(np.mean(y ** 2))), "rms_acceleration_over_g": float(np.sqrt(np.mean(x ** 2)))}
+
+
 def acoustic_load(network_log: pd.DataFrame, t_end: float, n: int) -> dict:
     """Bytes per second sent and received by each vehicle (from the network log)."""
     out = {}
@@ -270,6 +308,10 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     est["world_position"] = {"rms": float(np.sqrt(np.mean(perr ** 2))) if perr.size else float("nan"),
                              "max": float(perr.max()) if perr.size else float("nan")}
     m["estimation_error"] = _m(est, "m", "estimated against true distance vectors (Table 4) and world positions")
+    m["tilt_acceleration_slope"] = _m(tilt_acceleration_slope(df, p.environment.g, scenario.trajectory.t_start),
+                                      "1, rad", "regression of the attitude filters' tilt error on -a_h/g over the "
+                                      "transport (tilt_acceleration_slope): 1 = the filter levels on the "
+                                      "accelerometer fully")
     if "v1_echo_object" in df.columns:          # the scanning head's clutter and what the agents made of it
         kinds = ("obstacle", "object", "neighbour", "seabed")
         heard = {k: float(np.mean([df[f"v{i}_echo_{k}"].mean() for i in range(1, n + 1)])) for k in kinds}

@@ -65,6 +65,8 @@ METRIC_AGREEMENT = {
     "arrival_time": (1.0, "s: the 1 cm trajectory tolerance crossed at 1 cm/s, a slow final approach to the "
                           "sphere; ten control periods of the sampled time series"),
     "control_effort": (0.1, "N: as vehicle1_mean_force, 1 % of a swarm force of about 10 N"),
+    "tilt_acceleration_slope": (0.05, "a slope of 0-1 and tilt errors of 1e-4 rad: five percentage points of "
+                                      "the slope, far above the rms values"),
     "sonar_clutter": (0.5, "half a held return per vehicle; the clutter fractions, times (s) and forces (N) "
                            "are those of the few seconds before the neighbours' first positions"),
 }
