@@ -215,6 +215,11 @@ def test_report_has_sections_tables_and_figure_captions(built):
     # nothing internal printed: no issue tags, no notes files, no absolute build paths
     for word in ("issue [", "devices.md", str(root_of(pdf)), "/work/"):
         assert word not in text, f"internal word or path {word!r} in the report"
+    # captions in words: no mathtext or ASCII markup ('V^swarm', '$V^{swarm}$')
+    import re
+    captions = re.findall(r"Fig\. \d+\. [^.]+\.", text)
+    assert len(captions) >= 14, captions
+    assert not [c for c in captions if "^" in c or "$" in c], [c for c in captions if "^" in c or "$" in c]
 
 
 def root_of(pdf):

@@ -520,8 +520,12 @@ def schematic_figure(df, sc, p):
 
 
 def _plain(text: str) -> str:
-    """A matplotlib title as plain text: mathtext markers removed, first letter capitalised."""
-    text = re.sub(r"[${}\\]", "", text)
+    """A matplotlib title as plain text: the potentials named in words, mathtext markers removed, first
+    letter capitalised."""
+    text = text.replace("the $V^{v-e}$ potential", "the vehicle-environment potential")
+    text = re.sub(r"\$V\^\{(\w+)\}\$", lambda m: f"the {m.group(1).rstrip('s')} potential", text)
+    text = re.sub(r"\$([A-Za-z])_\{?(\w+)\}?\$", r"\1_\2", text)
+    text = re.sub(r"[${}\\^]", "", text)
     return text[:1].upper() + text[1:]
 
 
@@ -944,7 +948,7 @@ CLAIM_FIGURE = {
 
 def unit_text(unit: str) -> str:
     """A unit as printed beside a number: '1' (dimensionless) becomes '(ratio)', 'm/s^2' 'm/s²'."""
-    return "(ratio)" if unit in ("1", "") else unit.replace("^2", "²")
+    return "(ratio)" if unit in ("1", "") else _sup(unit)
 
 
 def threshold_text(row) -> str:
@@ -1111,7 +1115,11 @@ def departure_effect(d: Departure, data: ReportData) -> str:
                     + ", ".join(f"{k}: {_fmt(v * 1000)} mm" for k, v in diffs.items())
                     + f" (tolerance {_fmt((st.get('trajectory_tolerance_m') or 0) * 1000)} mm); metrics within "
                       f"tolerance: {_fmt(st.get('metrics_within_tolerance'))}. The paper's 1e-4 s is not run.")
-        return "not measured: `make stepcheck` compares h, h/2 and h/4."
+        row = {r["symbol"]: r for r in read_csv_table(paths.PARAMS_DIR / "simulation.csv")}.get("step", {})
+        note = _short_reason(row.get("source", ""), 260)
+        return ("no step check is stored with these results (`make stepcheck` compares h, h/2 and h/4); the "
+                f"table's step row records an earlier check: {note}" if note else
+                "not measured: `make stepcheck` compares h, h/2 and h/4.")
     if d.key == "exchange":
         s = _study(data, "acoustics")
         note = (f" The stored study {s.name} varies the modem delay and loss, not this period." if s is not None
@@ -1195,7 +1203,7 @@ def _claims_section(doc: _Doc, data: ReportData, rows: list):
         if r.group in seen:
             continue
         seen.append(r.group)
-        lines.append(f"- {CLAIM_SHORT.get(r.group, r.group)}: {r.basis}.")
+        lines.append(f"- {CLAIM_SHORT.get(r.group, r.group)}: {_sup(r.basis)}.")
     doc.heading("Why these thresholds", level=1)
     doc.para("\n".join(lines), size=8)
     doc.heading("Metrics outside the claims", level=1)
@@ -1464,7 +1472,12 @@ def factor_axis(f: dict) -> str:
 def _unit_suffix(unit: str) -> str:
     """' m/s' after a level; nothing for a dimensionless factor ('1', or '1 (1 closed box, ...)')."""
     unit = (unit or "").strip()
-    return "" if not unit or unit == "1" or unit.startswith("1 ") else f" {unit}"
+    return "" if not unit or unit == "1" or unit.startswith("1 ") else f" {_sup(unit)}"
+
+
+def _sup(unit: str) -> str:
+    """Powers in a unit as superscripts: 'N m^2' -> 'N m²'."""
+    return unit.replace("^2", "²").replace("^3", "³")
 
 
 def study_answer(s: StudyData) -> list[str]:
@@ -1593,7 +1606,7 @@ def _one_study(doc: _Doc, s: StudyData):
                f"{_dt_text(sm.get('wall_time_s'))} (expected {_dt_text(sm.get('expected_wall_time_s'))})."
              + ("" if sm.get("completed") else " The study is not complete."), size=8.5)
     facs = [[f.get("name", "-"), _fmt(f.get("low")) + " .. " + _fmt(f.get("high")) if f.get("values") is None else
-             ", ".join(_level(v) for v in _sorted_levels(f["values"])), f.get("unit", "") or "-",
+             ", ".join(_level(v) for v in _sorted_levels(f["values"])), _sup(f.get("unit", "") or "-"),
              _level(f.get("paper")) if f.get("paper") is not None else "-"] for f in sm.get("factors", [])]
     doc.table(None, ["factor", "range or levels", "unit", "paper"], facs, (30, 80, 35, 25), size=7)
     answer = study_answer(s) if s.analysed or s.results is not None else []
@@ -1734,7 +1747,7 @@ def _short_reason(text: str, limit: int = 150) -> str:
     return (cut[:k] if k > 60 else cut.rstrip()) + " …"
 
 
-def _assumed_appendix(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
+def _assumed_appendix(doc: _Doc, n_vehicles: int = 4) -> list[tuple[str, int, int, list[str]]]:
     """Every value not printed in the paper, with its source; reasons in full for the rows that matter."""
     doc.heading("Appendix B. Assumed and sourced values", new_page=True, numbered=False)
     doc.para("Every number the paper does not give lives in the package's tables with its source. Rows marked "
@@ -1763,7 +1776,7 @@ def _assumed_appendix(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
                 src = _short_reason(src)
             body.append([r["symbol"], r["value"], r["unit"], st, src])
         if path.name == "grasps.csv":
-            body = _grasps_in_use(body, rows)
+            body = _grasps_in_use(body, n_vehicles)
         doc.table(f"{path.name}: {len(assumed)} of {len(rows)} rows assumed",
                   ["symbol", "value", "unit", "status", "source or reason"], body, (31, 15, 16, 17, 91), size=7,
                   bookmark=path.name)
@@ -1771,13 +1784,16 @@ def _assumed_appendix(doc: _Doc) -> list[tuple[str, int, int, list[str]]]:
     return summary
 
 
-def _grasps_in_use(body, rows):
-    """Only the grasp rows of the layout the run uses (four vehicles), plus a count of the others."""
-    keep = [b for b in body if re.search(r"(^|_)(4|n4)(_|$)", b[0]) or not re.search(r"_\d", b[0])]
-    if keep and len(keep) < len(body):
-        return keep + [["(others)", "-", "-", "-", f"{len(body) - len(keep)} rows of layouts for other vehicle "
-                                                   "counts, not used by the paper run (grasps.csv)"]]
-    return body
+def _grasps_in_use(body, n_vehicles: int):
+    """The grasp rows of the vehicles the run has (gK_* for K <= n), plus one line counting the others."""
+    def used(sym):
+        m = re.match(r"g(\d+)_", sym)
+        return m is None or int(m.group(1)) <= n_vehicles
+    keep = [b for b in body if used(b[0])]
+    if len(keep) < len(body):
+        keep.append(["(others)", "-", "-", "-", f"{len(body) - len(keep)} rows for vehicles {n_vehicles + 1} and up "
+                                               f"(layouts of larger swarms), not used by the paper run"])
+    return keep
 
 
 def _provenance_appendix(doc: _Doc, data: ReportData):
@@ -1862,7 +1878,8 @@ def build(out: Path | None = None, verbose: bool = True) -> Path:
         _limitations(doc, data, assumed, rows)
         _performance_section(doc, data, figdir)
         _appendix_tables(doc, data, figdir)
-        _assumed_appendix(doc)
+        from study.analysis.metrics import n_vehicles
+        _assumed_appendix(doc, n_vehicles(data.timeseries))
         _provenance_appendix(doc, data)
         _files_appendix(doc, data)
         out.parent.mkdir(parents=True, exist_ok=True)

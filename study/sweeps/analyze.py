@@ -144,7 +144,8 @@ def sobol(df, summary, rows, figs, out, notes, store=None):
         ax = fig.add_subplot()
         x = np.arange(D)
         ax.bar(x - 0.18, res["S1"], 0.36, yerr=res["S1_conf"], capsize=3, label="S1 (first order)")
-        ax.bar(x + 0.18, res["ST"], 0.36, yerr=res["ST_conf"], capsize=3, label="ST (total)")
+        ax.bar(x + 0.18, res["ST"], 0.36, yerr=res["ST_conf"], capsize=3, label="ST (total)", hatch="//",
+               edgecolor="k", lw=0.5)                   # hatched: the pair reads in greyscale
         ax.set_xticks(x, problem["names"], rotation=30, ha="right")
         ax.axhline(0, color="0.3", lw=0.6)
         ax.set_ylabel("Sobol index [dimensionless]")
