@@ -35,6 +35,7 @@ METRIC_UNITS = {
     "max_vehicle_acceleration": "m/s^2", "max_vehicle_acceleration_startup": "m/s^2", "estimation_error": "m",
     "arrival_time": "s", "control_effort": "N", "grasp_force": "N", "grasp_torque": "N m",
     "max_thruster_force": "N", "acoustic_load": "byte/s", "sonar_clutter": "1, s, N",
+    "tilt_acceleration_slope": "1, rad",
 }
 
 
