@@ -28,7 +28,7 @@ import numpy as np
 from mbs_models.arm import DHTable
 from mbs_models.trim import TrimParameters
 from mbs_models import trim as trim_table
-from study.parameters import arm, control, health, hull, network, object_environment, payload, potentials, sensors
+from study.parameters import arm, control, faults, health, hull, network, object_environment, payload, potentials, sensors
 from study.parameters import settings, water
 from study.parameters.arm import N_JOINTS, ArmCharacteristics, ArmMounting, JointServo, LinkMassProperties
 from study.parameters.arm import displaced_link_volume
@@ -37,6 +37,7 @@ from study.parameters.control import ControlParameters
 from study.parameters.hull import N_THRUSTERS, Thrusters, VehicleCharacteristics, VehicleMassProperties
 from study.parameters.network import NetworkParameters
 from study.parameters.health import HealthParameters
+from study.parameters.faults import DegradationParameters, FaultParameters
 from study.parameters.object_environment import ObjectEnvironmentParameters
 from study.parameters.payload import (GRASP_LAYOUT_SLOTS, N_GRASPS, Grasps, ObjectCharacteristics,
                                       ObjectMassProperties, check_object)
@@ -94,6 +95,8 @@ TYPED_TABLES = (
     TypedTable("object_environment", object_environment.TABLE_FILE, object_environment.SCHEMA,
                ObjectEnvironmentParameters),
     TypedTable("health", health.TABLE_FILE, health.SCHEMA, HealthParameters),
+    TypedTable("faults", faults.TABLE_FILE, faults.SCHEMA, FaultParameters),
+    TypedTable("degradation", faults.DEGRADATION_FILE, faults.DEGRADATION_SCHEMA, DegradationParameters),
 )
 
 
@@ -142,6 +145,10 @@ class Parameters:
         ``object_environment.csv`` (gains of the optional sec. 2.1.4 layer).
     health : study.parameters.health.HealthParameters
         ``health.csv`` (limits of the mission-health check of a run).
+    faults : study.parameters.faults.FaultParameters
+        ``faults.csv`` (sizes of the faults a scenario injects).
+    degradation : study.parameters.faults.DegradationParameters
+        ``degradation.csv`` (thresholds of the vehicles' graceful degradation).
     hydro_overrides : tuple of HydroOverride
         Empty when ``hydro_overrides.csv`` is absent or header-only.
     folder : pathlib.Path
@@ -174,6 +181,8 @@ class Parameters:
     trim: TrimParameters
     object_environment: ObjectEnvironmentParameters
     health: HealthParameters
+    faults: FaultParameters
+    degradation: DegradationParameters
     hydro_overrides: tuple[HydroOverride, ...]
     folder: Path
     files: tuple[str, ...]
