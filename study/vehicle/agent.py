@@ -33,6 +33,7 @@ from study.vehicle.controllers import (
     attitude_wrench,
     clik_step,
 )
+from study.vehicle.degradation import ThrusterMonitor, fresh, reduced_allocator
 from study.vehicle.protocol import Inbox, Outbox, ScheduleClock
 from study.parameters.schedule import Schedule
 from study.vehicle.potentials import (
@@ -77,6 +78,11 @@ class AgentKnowledge:
         ``object_environment``); None leaves the layer off.
     mag_W, mag_H_d : the vehicle's magnetometer calibration *estimate* (eq. 41; truth plus a residual
         error, :func:`study.world.sensors.calibration_estimate`); None = ``sensors.W`` and ``sensors.H_d``.
+    degradation : study.parameters.faults.DegradationParameters or None
+        Thresholds of the graceful degradation (:mod:`study.vehicle.degradation`); None: no degradation
+        (stale data is used however old, every thruster is trusted).
+    thruster_tau : (8,) the thrusters' time constants [s] (the vehicle's own model of its thrusters), for
+        the thruster monitor; None: no monitor.
     q_start, T_base_ee_start : the joint references the arm's servos hold at the start (the grasp
         configuration the arm was commanded to, (7,) rad) and the end-effector pose they give in the
         arm base frame (4,4): the CLIK's initial reference and its predefined pose. None = the first
@@ -112,6 +118,8 @@ class AgentKnowledge:
     q_start: np.ndarray | None = None
     T_base_ee_start: np.ndarray | None = None
     sonar_priors: est.SonarPriors | None = None
+    degradation: object = None
+    thruster_tau: np.ndarray | None = None
 
     def __post_init__(self):
         # Every array is the agent's own read-only copy: a caller's array (the model's arm base, which the
@@ -155,6 +163,8 @@ class SensorReadings:
     ideal: IdealDistances | None = None
     echo_returns: np.ndarray | None = None   #: scanning head: (sectors,3) unlabelled held returns, body frame
     echo_ages: np.ndarray | None = None      #: age of each held return [s]
+    #: the thruster drivers' telemetry: each thruster's delivered thrust from its motor speed [N] (None: none)
+    thrust_telemetry: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -171,6 +181,17 @@ class AgentOutput:
     d_neighbours: dict = field(default_factory=dict)   #: j -> estimated d_ij^W
     d_ee: np.ndarray | None = None       #: estimated eta_v - eta_ee (eq. 21), world frame
     d_obstacles: np.ndarray | None = None   #: estimated surface point -> vehicle rows (eq. 22), NaN = not seen
+    status: "DegradationStatus | None" = None   #: what the graceful degradation left in use this period
+
+
+class DegradationStatus(NamedTuple):
+    """What drove this period's commands (:mod:`study.vehicle.degradation`)."""
+
+    neighbours_used: int           #: neighbours whose position is young enough to drive the potentials
+    gd_used: bool                  #: the swarm potential acted (fresh G_d and a trusted own position)
+    holding: bool                  #: the own position estimate is beyond position_sigma_max: holding
+    position_sigma: float          #: horizontal 1-sigma of the own position [m] (NaN before the first fix)
+    failed_thrusters: int          #: thrusters declared failed and left out of the allocation
 
 
 class Calibration(NamedTuple):
@@ -277,6 +298,8 @@ class VehicleAgent:
         self._mahony = None
         self._p_atm = None
         self._others_obj: dict[int, np.ndarray] = {}
+        self._others_seen: dict[int, float] = {}   # neighbour -> own time its last position arrived
+        self._gd_seen = None                       # own time the last G_d arrived
         self._gd = None
         self._gd_prev = None
         self._prop = est.PositionPropagator(
@@ -285,6 +308,9 @@ class VehicleAgent:
             velocity_sigma=k.sensors.nav_velocity_sigma0)
         self._vehicle_ctrl = VehicleController(k.control)
         self._alloc = ThrusterAllocator(k.H, k.max_thrust)
+        dg = k.degradation
+        self._monitor = (ThrusterMonitor(k.thruster_tau, k.control.dt, dg.thruster_residual, dg.thruster_fault_time)
+                         if dg is not None and k.thruster_tau is not None else None)
         self._arm_ctrl = ArmController(k.dh, k.control)
         self._T_des = None
         if k.q_start is not None:             # the servos start at their commanded references
@@ -315,12 +341,14 @@ class VehicleAgent:
                 self._sync.beacon(m, depth)
             if m.kind == "position":
                 self._others_obj[m.src] = np.array(m.payload[:3])
+                self._others_seen[m.src] = t
                 if len(m.payload) >= 7:          # a relayed USBL fix rides in this message (eq. 19)
                     self._use_relay(t, m.payload[3:7], eta_obj, self._others_obj[m.src], R_wv, R_ov)
             elif m.kind == "gd":
                 # G_d and its rate from the surface vehicle's GPS filter (eq. 20), stamped by its clock;
                 # between the low-rate broadcasts G_d is extrapolated along the rate
                 self._gd = (self._surface_to_own(m.stamp), np.array(m.payload[:3]), np.array(m.payload[3:6]))
+                self._gd_seen = t
             elif m.kind == "usbl_fix":
                 # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it in the
                 # next own position message (eq. 19)
@@ -338,6 +366,9 @@ class VehicleAgent:
         """G_d(t) from the last broadcast (eq. 20) extrapolated along its rate; None before the first."""
         if self._gd is None:
             return None
+        dg = self.k.degradation
+        if dg is not None and not fresh(self._gd_seen, t, dg.gd_max_age):
+            return None                    # stale: no longer drives the swarm potential
         t1, g1, v1 = self._gd
         return g1 + v1 * (t - t1)
 
@@ -378,7 +409,10 @@ class VehicleAgent:
             self._horizon = end
 
         self._prop.depth(depth)
+        dg = k.degradation
         others = self._others_obj                                    # eq. 17-18, every neighbour at once
+        if dg is not None:                                           # only those heard from recently
+            others = {j: v for j, v in others.items() if fresh(self._others_seen.get(j), t, dg.neighbour_max_age)}
         nb_rows = (est.neighbour_vectors_world(eta_obj, np.array(list(others.values())), R_wv, R_ov) if others
                    else np.zeros((0, 3)))
         d_nb = dict(zip(others, nb_rows))
@@ -394,6 +428,8 @@ class VehicleAgent:
             R_use = R_wv
             gd = self._desired_position(t)
             d_swarm = None if (gd is None or not all(map(math.isfinite, position.tolist()))) else position - gd
+            if d_swarm is not None and dg is not None and self._prop.sigma() > dg.position_sigma_max:
+                d_swarm = None             # own estimate diverged: hold position (no pursuit of G_d)
             d_neighbours = nb_rows
             d_ee = d_ee_est
             if not k.n_obstacles:
@@ -428,6 +464,12 @@ class VehicleAgent:
         self._vehicle_ctrl.keep_transport(p_term, i_term, d_term, pid_state)
         S, achieved = alloc.resolve(wrench, S, achieved, feasible, finite)     # saturated: its own programme
         self._saturated = bool(alloc.saturated)
+        if self._monitor is not None and r.thrust_telemetry is not None:
+            if self._monitor.update(t, r.thrust_telemetry, S):
+                try:                       # from the next period on: the thrusters that respond
+                    self._alloc = reduced_allocator(k.H, k.max_thrust, self._monitor.failed)
+                except ValueError:         # the rest cannot produce every wrench: keep the full allocation
+                    pass
         arm.keep(q_ref, err, w)
         forces = PotentialForces.from_rows(rows, obj_env)
         if ideal is not None:
@@ -439,4 +481,9 @@ class VehicleAgent:
                 position = np.asarray(ideal.position, float)
         return AgentOutput(thrust=S, q_ref=q_ref.copy(), wrench=achieved, saturated=self._saturated, forces=forces,
                            R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb,
-                           d_ee=np.asarray(d_ee, float), d_obstacles=d_obs)
+                           d_ee=np.asarray(d_ee, float), d_obstacles=d_obs,
+                           status=DegradationStatus(
+                               neighbours_used=len(d_nb), gd_used=bool(ideal is not None or d_swarm is not None),
+                               holding=bool(dg is not None and self._prop.sigma() > dg.position_sigma_max),
+                               position_sigma=self._prop.sigma(),
+                               failed_thrusters=0 if self._monitor is None else int(self._monitor.failed.sum())))

@@ -221,6 +221,12 @@ class PositionPropagator:
             return np.zeros(3)
         return np.array([self.x[0, 1], self.x[1, 1], 0.0])
 
+    def sigma(self) -> float:
+        """Horizontal 1-sigma of the position [m]: the larger axis's (NaN until the first fix)."""
+        if self.P is None:
+            return float("nan")
+        return float(np.sqrt(max(self.P[0, 0, 0], self.P[1, 0, 0])))
+
     def position(self) -> np.ndarray:
         """Current estimate [x, y, z]; NaN until the first fix."""
         if self.x is None:
