@@ -206,7 +206,7 @@ class AcousticNetwork:
 
     def __init__(self, n_vehicles: int, params: NetworkParameters, rng: np.random.Generator,
                  clock: Callable[[int, float], float] | None = None,
-                 true_time: Callable[[int, float], float] | None = None):
+                 true_time: Callable[[int, float], float] | None = None, faults=None):
         if int(n_vehicles) != n_vehicles or n_vehicles < 1:
             raise ValueError(f"n_vehicles must be an integer >= 1, got {n_vehicles!r}")
         if not 0 <= params.usbl_index < n_vehicles:
@@ -217,6 +217,9 @@ class AcousticNetwork:
         self._rng = rng
         self._clock = clock if clock is not None else (lambda node, t: t)
         self._true_time = true_time if true_time is not None else (lambda node, local: local)
+        #: injected faults (study.world.faults.FaultInjector) or None: ``mute(t, node)`` and ``deaf(t, node)``
+        #: say why a node cannot transmit or receive (cause 'fault: ...' in the log, event 'loss')
+        self._faults = faults
         # copies in flight to each vehicle, keyed by its clock: the network's own, never the agent's
         self._queues: list[list] = [[] for _ in range(self.n_vehicles)]
         # copies that have arrived (moved by release): the only queue a vehicle's inbox holds
@@ -370,6 +373,14 @@ class AcousticNetwork:
         nan = float("nan")
         self.log.append(LogRecord("send", t, kind, src, dst, None, size, nan, False, msg_id, t))
         p_src = self._position(positions, src)
+        mute = self._faults.mute(t, src) if self._faults is not None else None
+        if mute:                        # nothing leaves the sender's modem: no copy, no channel time
+            for r in self.receivers(src, dst):
+                self._rng.random()      # the loss draw all the same: the stream does not shift
+                v = self._position(positions, r) - p_src
+                delay = p.delay(kind, math.sqrt(float(v @ v)), size)
+                self.log.append(LogRecord("loss", t + delay, kind, src, dst, r, size, delay, True, msg_id, t, mute))
+            return []
         duplex = bool(p.half_duplex)
         if duplex:
             self._prune(t)
@@ -402,7 +413,11 @@ class AcousticNetwork:
             if is_addressed:
                 delay = p.delay(kind, distance, size)
                 t_arr = t + delay
-                event = "deliver" if not cause else ("loss" if cause == "random" else "collision")
+                deaf = self._faults.deaf(t_arr, r) if self._faults is not None and not cause else None
+                if deaf:                # the receiver's modem is out: the copy is lost (it still occupies the water)
+                    cause = deaf
+                event = "deliver" if not cause else ("loss" if cause == "random" or cause.startswith("fault")
+                                                     else "collision")
                 idx = len(self.log)
                 self.log.append(LogRecord(event, t_arr, kind, src, dst, r, size, delay, bool(cause),
                                           msg_id, t, cause))

@@ -164,7 +164,14 @@ def columns(n_vehicles: int, n_obstacles: int, n_tracks: int | None = None) -> l
     cols += ["grasp_violation", "joint_violation"]
     for i in range(1, n_vehicles + 1):          # the true joint vector q (DH angle minus its offset), rad
         cols += [f"v{i}_q{k}" for k in range(1, 8)]
+    for i in range(1, n_vehicles + 1):          # what the graceful degradation left in use (study.vehicle.degradation)
+        cols += [f"v{i}_{name}" for name in STATUS_NAMES]
     return cols
+
+
+#: Per-vehicle status columns (:class:`study.vehicle.agent.DegradationStatus`): neighbours driving the
+#: potentials, swarm potential on (1/0), holding position (1/0), own position sigma [m], failed thrusters.
+STATUS_NAMES = ("nb_used", "gd_used", "holding", "pos_sigma", "thr_failed")
 
 
 def _row_keys(world: World) -> dict:
@@ -183,7 +190,8 @@ def _row_keys(world: World) -> dict:
             "q": [[f"v{i}_q{k}" for k in range(1, 8)] for i in range(1, n + 1)],
             "tracks": [[f"v{i}_f_track{k + 1}_{c}" for k in range(n_tracks) for c in "xyz"] for i in range(1, n + 1)],
             "labels": [[f"v{i}_track{k + 1}_obstacle" for k in range(n_tracks)] for i in range(1, n + 1)],
-            "echo": [[f"v{i}_echo_{kind}" for kind in ECHO_SOURCES] for i in range(1, n + 1)]}
+            "echo": [[f"v{i}_echo_{kind}" for kind in ECHO_SOURCES] for i in range(1, n + 1)],
+            "status": [[f"v{i}_{name}" for name in STATUS_NAMES] for i in range(1, n + 1)]}
     world._row_keys = keys
     return keys
 
@@ -237,6 +245,10 @@ def _row(world: World, t: float, truth: dict) -> dict:
         row[v + "saturated"] = float(out.saturated)
         row[v + "thrust_max"] = thrust_max
         row[v + "grasp_force"], row[v + "grasp_torque"] = grasp[i]
+        st = out.status
+        if st is not None:
+            row.update(zip(keys["status"][i], (float(st.neighbours_used), float(st.gd_used), float(st.holding),
+                                               st.position_sigma, float(st.failed_thrusters))))
     viol = world.model.constraint_violation()
     row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
     row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])
@@ -512,6 +524,12 @@ def _write_run(folder: Path, result: RunResult) -> None:
     result.network_log.to_csv(folder / "network_log.csv", index=False)
 
 
+def _faults_summary(world) -> list:
+    """The injected faults of a run (empty without a world, as in a run stopped before one was built)."""
+    faults = getattr(world, "faults", None)
+    return faults.summary() if faults is not None else []
+
+
 def _run_summary(result: RunResult, p, sc, provenance) -> dict:
     return {
         "scenario": sc.name, "simulated_time": result.simulated_time,
@@ -522,5 +540,6 @@ def _run_summary(result: RunResult, p, sc, provenance) -> dict:
                                       for k, b in result.bandwidth.items()},
         "parameters_sha256": p.digest(), "seed": sc.seed, "estimation": sc.estimation, "noise": sc.noise,
         "health": result.health,
+        "faults": _faults_summary(result.world),
         "provenance": provenance(p, sc, result),
     }

@@ -35,9 +35,24 @@ Schema (all lengths in m, times in s, angles in rad, world frame NED)::
     centre = [x, y, z]
     radius = 2.0
 
+    [[faults]]                   # zero or more faults the world injects (study.world.faults)
+    kind = "thruster_loss"       # one of FAULT_KINDS (below)
+    vehicle = 2                  # 1-based vehicle it hits (the per-vehicle kinds only)
+    thruster = 3                 # thruster_loss only: 1-based column of the thruster matrix H
+    mode = "zero"                # thruster_loss only: "zero" (no thrust) or "stuck" (held at its last command)
+    start = 130.0                # onset [s of true time], >= 0
+    duration = 60.0              # [s] > 0, or "permanent" (the default)
+
     [parameters."sensors.csv"]   # optional: rows of params/ this scenario sets (any table, any symbol),
     echo_scan_period = 0.0       # applied over the tables before anything simulates; a study's or the
                                  # caller's override of the same row wins
+
+Fault kinds: ``channel_blackout`` (every acoustic message lost), ``usbl_outage`` (the surface USBL
+measures no fix), and, for one ``vehicle``: ``modem_blackout`` (its modem neither sends nor hears),
+``thruster_loss``, ``gyro_bias`` (a step of ``gyro_bias_step``, params/faults.csv), ``pressure_freeze``
+(the pressure reading held at its value at the onset) and ``control_stop`` (its thrusters commanded to
+zero; the others carry it). A fault of the whole channel names no vehicle; a vehicle's fault must
+name one of the scenario's vehicles.
 
 Validation (:func:`load_scenario`): every key at every depth must be one of the schema's (a top-level
 key written after a ``[table]`` header lands in that table and is reported there), with the right
@@ -76,6 +91,37 @@ class Obstacle:
     """A spherical obstacle (paper sec. 4.1: spheres of 2 m radius)."""
     centre: np.ndarray
     radius: float
+
+
+#: Fault kinds that hit the whole channel or the surface vehicle (no ``vehicle`` key).
+CHANNEL_FAULTS = ("channel_blackout", "usbl_outage")
+#: Fault kinds that hit one vehicle (``vehicle`` required).
+VEHICLE_FAULTS = ("modem_blackout", "thruster_loss", "gyro_bias", "pressure_freeze", "control_stop")
+FAULT_KINDS = CHANNEL_FAULTS + VEHICLE_FAULTS
+THRUSTER_MODES = ("zero", "stuck")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault (see the module docstring): active on ``start <= t < end`` (true time)."""
+    kind: str
+    start: float
+    end: float                      #: inf when permanent
+    vehicle: int | None = None      #: 0-based index of the vehicle it hits (None: the channel)
+    thruster: int | None = None     #: 0-based column of H (thruster_loss)
+    mode: str = "zero"              #: thruster_loss: "zero" or "stuck"
+
+    def active(self, t: float) -> bool:
+        return self.start <= t < self.end
+
+    @property
+    def label(self) -> str:
+        """Short text: kind, target and window (figures, tables)."""
+        who = "" if self.vehicle is None else f" v{self.vehicle + 1}"
+        if self.thruster is not None:
+            who += f" T{self.thruster + 1} {self.mode}"
+        until = "permanent" if math.isinf(self.end) else f"{self.end - self.start:g} s"
+        return f"{self.kind}{who} at {self.start:g} s ({until})"
 
 
 @dataclass(frozen=True)
@@ -128,6 +174,7 @@ class Scenario:
     #: depth of a flat seabed (world z) [m]: it echoes in the scanning sonar's beam, and the agents know it
     #: from the chart of the site; None: deep water, no seabed within reach of any sensor
     seabed_depth: float | None = None
+    faults: tuple = ()               #: :class:`Fault` entries the world injects
 
 
 # --------------------------------------------------------------------------- bounds
@@ -150,6 +197,11 @@ MAX_SPEED_MPS = 2.0
 MAX_OBSTACLE_RADIUS_M = 1000.0
 #: Most obstacles: each adds columns per vehicle to the time series and a sensor query per step.
 MAX_OBSTACLES = 50
+#: Most faults of one scenario: each is checked by the world every control period.
+MAX_FAULTS = 20
+#: Largest 1-based thruster number a fault may name before the thruster table is read (the world checks
+#: it against the columns of H before anything simulates).
+MAX_THRUSTERS = 32
 #: Largest seed (numpy Generator seeds are non-negative integers; TOML integers are 64-bit).
 MAX_SEED = 2 ** 63 - 1
 #: Plain identifier: scenario names become folder names under reports/.
@@ -163,7 +215,7 @@ VEHICLE_COUNTS = tuple(range(1, 5)) + tuple(sorted(GRASP_LAYOUT_SLOTS))
 # --------------------------------------------------------------------------- schema
 @dataclass(frozen=True)
 class _Key:
-    kind: str                      # "number", "int", "bool", "str", "vec3", "table", "tables", "rows"
+    kind: str                      # "number", "int", "bool", "str", "vec3", "table", "tables", "rows", "duration"
     required: bool = True
     default: Any = None
     lo: float | None = None        # bounds of a number (inclusive unless lo_open)
@@ -203,9 +255,20 @@ SCHEMA: Mapping[str, _Key] = {
     "surface_vehicle": _Key("table", children={
         "offset": _Key("vec3", text="[x, y, z] in m: surface vehicle position relative to G_d"),
     }),
-    "obstacles": _Key("tables", required=False, default=(), children={
+    "obstacles": _Key("tables", required=False, default=(), hi=MAX_OBSTACLES, children={
         "centre": _POS,
         "radius": _Key("number", lo=0.0, lo_open=True, hi=MAX_OBSTACLE_RADIUS_M, text="m"),
+    }),
+    "faults": _Key("tables", required=False, default=(), hi=MAX_FAULTS, children={
+        "kind": _Key("str", choices=FAULT_KINDS),
+        "vehicle": _Key("int", required=False, default=None, lo=1, hi=max(VEHICLE_COUNTS),
+                        text="1-based number of the vehicle it hits"),
+        "thruster": _Key("int", required=False, default=None, lo=1, hi=MAX_THRUSTERS,
+                         text="1-based thruster number (column of H)"),
+        "mode": _Key("str", required=False, default=None, choices=THRUSTER_MODES),
+        "start": _Key("number", lo=0.0, hi=MAX_DURATION_S, text="onset in s"),
+        "duration": _Key("duration", required=False, default=math.inf,
+                         text=f'a number of seconds, 0 < duration <= {MAX_DURATION_S:g}, or "permanent"'),
     }),
 }
 
@@ -218,7 +281,8 @@ class _Checker:
         self.overridden = set(overridden)
 
     def fail(self, where: str, message: str):
-        direct = any(o == where or o.startswith(where + ".") or o.startswith(where + "[") for o in self.overridden)
+        direct = any(o == where or o.startswith(where + ".") or o.startswith(where + "[")
+                     or where.startswith(o + ".") or where.startswith(o + "[") for o in self.overridden)
         tag = " (override)" if direct else ""
         if self.overridden and not direct:
             message += f" [overrides applied: {sorted(self.overridden)}]"
@@ -312,11 +376,17 @@ class _Checker:
         if spec.kind == "tables":
             if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
                 self.fail(where, f"expected an array of tables ([[{where}]] sections), got {v!r}")
-            if len(v) > MAX_OBSTACLES:
-                self.fail(where, f"{len(v)} entries: at most {MAX_OBSTACLES}")
+            if spec.hi is not None and len(v) > spec.hi:
+                self.fail(where, f"{len(v)} entries: at most {int(spec.hi)}")
             return tuple(self.table(x, spec.children, f"{where}[{k}].") for k, x in enumerate(v))
         if spec.kind == "rows":
             return self.rows(v, where)
+        if spec.kind == "duration":
+            if v == "permanent":
+                return math.inf
+            if not _is_number(v) or not 0 < v <= MAX_DURATION_S:
+                self.fail(where, f"expected {spec.text}, got {v!r}")
+            return float(v)
         if spec.kind == "bool":
             if not isinstance(v, bool):
                 self.fail(where, f"expected true or false, got {v!r}")
@@ -501,7 +571,38 @@ def load_scenario(name_or_path, overrides: Mapping[str, Any] | None = None) -> S
         surface_offset=sv["offset"],
         obstacles=tuple(Obstacle(o["centre"], o["radius"]) for o in v["obstacles"]),
         path=path, overrides=applied, object_environment=v["object_environment"], vehicles=v["vehicles"],
-        parameters=v["parameters"], seabed_depth=v["seabed_depth"])
+        parameters=v["parameters"], seabed_depth=v["seabed_depth"], faults=_faults(chk, v))
+
+
+def _faults(chk: _Checker, v: dict) -> tuple:
+    """The ``[[faults]]`` entries as :class:`Fault`: each kind's own keys present, the others absent,
+    the vehicle one of the scenario's."""
+    out = []
+    for k, f in enumerate(v["faults"]):
+        at = f"faults[{k}]"
+        kind = f["kind"]
+        if kind in VEHICLE_FAULTS:
+            if f["vehicle"] is None:
+                chk.fail(f"{at}.vehicle", f"a '{kind}' fault hits one vehicle: expected vehicle = 1..{v['vehicles']}")
+            if f["vehicle"] > v["vehicles"]:
+                chk.fail(f"{at}.vehicle", f"{f['vehicle']} out of range: the scenario has {v['vehicles']} "
+                         f"vehicle(s); expected 1..{v['vehicles']}")
+        elif f["vehicle"] is not None:
+            chk.fail(f"{at}.vehicle", f"a '{kind}' fault hits the whole channel or the surface vehicle: "
+                     "it names no vehicle (remove the key)")
+        if kind == "thruster_loss":
+            if f["thruster"] is None:
+                chk.fail(f"{at}.thruster", "a 'thruster_loss' fault names its thruster: expected thruster = 1..8 "
+                         "(a column of H, params/thrusters.csv)")
+        else:
+            for key in ("thruster", "mode"):
+                if f[key] is not None:
+                    chk.fail(f"{at}.{key}", f"belongs to 'thruster_loss' faults only, not to '{kind}'")
+        out.append(Fault(kind=kind, start=f["start"], end=f["start"] + f["duration"],
+                         vehicle=None if f["vehicle"] is None else f["vehicle"] - 1,
+                         thruster=None if f["thruster"] is None else f["thruster"] - 1,
+                         mode=f["mode"] or "zero"))
+    return tuple(out)
 
 
 def _check_geometry(chk: _Checker, v: dict) -> None:

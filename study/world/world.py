@@ -41,6 +41,7 @@ from mbs_models.arm import forward_kinematics
 from mbs_models.system import grasp_frames, rotation_to_rpy
 from study.vehicle.agent import AgentKnowledge, IdealDistances, SensorReadings, VehicleAgent
 from study.world import kernels
+from study.world.faults import FaultInjector, check_faults
 from study.world.thrusters import ThrusterDynamics
 from study.world.timing import NO_TIMER
 from study.vehicle import estimation as est
@@ -121,9 +122,13 @@ class World:
         seabed = np.inf if scenario.seabed_depth is None else float(scenario.seabed_depth)
         if self.scanning:
             self.echo = [ScanningSonar(sp, extra[2 * n_vehicles + 1 + i], seabed=seabed) for i in range(n_vehicles)]
+        check_faults(scenario, p.thrusters.H.shape[1])
+        #: the scenario's injected faults (study.world.faults); empty: the nominal world
+        self.faults = FaultInjector(scenario.faults, n_vehicles, p.faults.gyro_bias_step)
         self.network = AcousticNetwork(n_vehicles, p.network, streams[5 * n_vehicles + 2],
                                        clock=lambda node, t: self.clocks[node].local(t),
-                                       true_time=lambda node, local: _true_time(self.clocks[node], local))
+                                       true_time=lambda node, local: _true_time(self.clocks[node], local),
+                                       faults=self.faults if self.faults else None)
         self.schedule = Schedule(p.network, n_vehicles, self.dt,         # one slot per vehicle of the model
                                  drift_sigma=sp.clock_drift_sigma)
         self._surface_horizon = None     # surface clock up to which the schedule's events have been handled
@@ -163,7 +168,8 @@ class World:
                 rho=rho, g=g, n_obstacles=n_rows, mode=scenario.estimation, sonar_priors=priors,
                 object_half_sizes=0.5 * p.object.dimensions if scenario.object_environment else None,
                 mag_W=calibrations[i][0], mag_H_d=calibrations[i][1],
-                q_start=sol.q, T_base_ee_start=forward_kinematics(sol.q, self.model.dh))
+                q_start=sol.q, T_base_ee_start=forward_kinematics(sol.q, self.model.dh),
+                degradation=p.degradation, thruster_tau=p.thrusters.time_constant)
             self.agents.append(VehicleAgent(knowledge, self.network.inbox(i), self.network.outbox(i)))
         self.t_prev = None
         self._pressure_constants = None
@@ -286,16 +292,24 @@ class World:
                         if len(self.obstacle_radii) else np.zeros((0, 3)))
                 pressure = self.pressure[i].measure(pos[2], rho, g)
                 q_meas = self.encoders[i].measure(truth["q"][i])
+            faults = self.faults
+            if faults:                          # what a faulty sensor returns (study.world.faults)
+                gyro = faults.gyro(t, i, gyro)
+                pressure = faults.pressure(t, i, pressure)
             readings = SensorReadings(
                 t=self.clocks[i].local(t), echo_returns=returns, echo_ages=ages, acc=acc, gyro=gyro, mag=mag,
-                pressure=pressure, echo=echo, q=q_meas,
+                pressure=pressure, echo=echo, q=q_meas, thrust_telemetry=self.thrusters[i].thrust.copy(),
                 pressure_startup=self.pressure[i].initialise(rho, g, 0.0) if first else None,
                 ideal=self.ideal_distances(truth, i, t) if self.scenario.estimation == "ideal" else None)
             with self.timer("vehicles"):        # the vehicle's own software, apart from the world around it
                 out = agent.step(readings)
             self.outputs[i] = out
-            self.commands[i] = out.thrust
-            self.model.set_joint_references(i, out.q_ref)
+            if faults:                          # the actuators of a faulty vehicle (study.world.faults)
+                self.commands[i] = faults.commands(t, i, out.thrust)
+                self.model.set_joint_references(i, faults.joint_references(t, i, out.q_ref))
+            else:
+                self.commands[i] = out.thrust
+                self.model.set_joint_references(i, out.q_ref)
 
         positions = np.vstack([truth["positions"], self.surface_vehicle_position(t)])
         self.surface_step(t, positions, truth["vel"])
@@ -352,6 +366,8 @@ class World:
                 sent = self.network.send(t_rep, k, SURFACE, "usbl_reply", [], positions)
                 if not sent:                    # the reply copy was lost at once (random loss or collision)
                     continue
+                if self.faults and self.faults.usbl_out(t_rep):     # the USBL head measures nothing
+                    continue
                 p_k = positions[k] + (0.0 if velocities is None else np.asarray(velocities[k]) * (t_rep - t))
                 rosv, vel = self.rosv_estimate()
                 rosv = rosv + vel * (clock.local(t_rep) - local)         # its own estimate at the reply instant
@@ -381,7 +397,11 @@ class World:
         step, the wrench of the step-average thrust (:meth:`ThrusterDynamics.step_average`): the
         delivered impulse is the continuous lag's at any solver step."""
         H = self._H
+        faults, t = getattr(self, "faults", None), getattr(self, "t_prev", None)
         for i, dyn in enumerate(self.thrusters):
+            if faults and t is not None:
+                for j in faults.dead_thrusters(t, i):    # a lost thruster stops at once: no force at all
+                    dyn.thrust[j] = 0.0
             S = dyn.step_average(self.commands[i], h)
             w = H @ S
             self.model.set_thrust(i, w[:3], w[3:])
