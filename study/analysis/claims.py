@@ -18,7 +18,7 @@ from typing import Callable
 
 from study.analysis import tolerances as tol
 
-__all__ = ["Claim", "ClaimRow", "CLAIMS", "evaluate"]
+__all__ = ["Claim", "ClaimRow", "CLAIMS", "evaluate", "margin", "verdicts", "wilson_interval"]
 
 _COMPARE: dict[str, Callable[[float, float], bool]] = {
     "<": operator.lt, "<=": operator.le, ">": operator.gt, ">=": operator.ge, "==": operator.eq,
@@ -202,3 +202,56 @@ def evaluate(metrics: dict, parameters=None) -> list[ClaimRow]:
             out.append(ClaimRow(c.group, c.text, label, value, c.comparison, float(threshold), c.unit, passed,
                                 c.basis))
     return out
+
+
+def margin(value: float | None, comparison: str, threshold: float | None) -> float | None:
+    """Signed distance of ``value`` from its limit, positive on the passing side, in the claim's unit:
+    ``threshold - value`` for < and <=, ``value - threshold`` for > and >=, ``-|value - threshold|`` for ==
+    (zero is then the only pass). None when not evaluated; -inf for a non-finite value (a failed row)."""
+    if value is None or threshold is None:
+        return None
+    if not _finite(value):
+        return float("-inf")
+    if comparison in ("<", "<="):
+        return float(threshold - value)
+    if comparison in (">", ">="):
+        return float(value - threshold)
+    return -abs(float(value - threshold))
+
+
+def verdicts(metrics: dict, parameters=None) -> dict:
+    """The mission outcome of one run, as stored in its ``metrics.json`` and its study record.
+
+    Returns ``{"passed": bool (every evaluated claim passed, at least one evaluated), "n_passed",
+    "n_evaluated", "claims": {group: {"passed": bool | None, "margin": float | None (the least row margin,
+    :func:`margin`), "unit", "rows": [{"metric", "value", "comparison", "threshold", "margin",
+    "passed"}]}}}``. A claim passes when every one of its rows passes; a claim with an unevaluated row is
+    not evaluated (None), never a pass.
+    """
+    rows = evaluate(metrics, parameters)
+    out: dict[str, dict] = {}
+    for r in rows:
+        c = out.setdefault(r.group, {"passed": True, "margin": None, "unit": r.unit, "rows": []})
+        mg = margin(r.value, r.comparison, r.threshold)
+        c["rows"].append({"metric": r.metric, "value": r.value, "comparison": r.comparison,
+                          "threshold": r.threshold, "margin": mg, "passed": r.passed})
+        if r.passed is None or c["passed"] is None:
+            c["passed"] = None
+        else:
+            c["passed"] = bool(c["passed"] and r.passed)
+        if mg is not None:
+            c["margin"] = mg if c["margin"] is None else min(c["margin"], mg)
+    evaluated = [c for c in out.values() if c["passed"] is not None]
+    n_pass = sum(1 for c in evaluated if c["passed"])
+    return {"passed": bool(evaluated) and n_pass == len(evaluated), "n_passed": n_pass,
+            "n_evaluated": len(evaluated), "claims": out}
+
+
+def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval (without continuity correction) of a binomial proportion: SciPy's
+    ``binomtest(k, n).proportion_ci(method="wilson")``; ``(low, high)``, ``(nan, nan)`` for ``n = 0``."""
+    if n <= 0:
+        return float("nan"), float("nan")
+    from scipy.stats import binomtest
+    ci = binomtest(int(successes), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return float(ci.low), float(ci.high)

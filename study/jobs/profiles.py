@@ -57,6 +57,8 @@ def run(name: str, parameters=None, duration: float | None = None) -> dict:
             "collisions": int((res.network_log.event == "collision").sum())})
         out.stage = "computing the metrics"
         m = metrics_mod.compute(r.timeseries, r.scenario, r.parameters, r.network_log)
+        from study.jobs.reproduce import claims_entry
+        m["claims"] = claims_entry(m, r.parameters)
         m["network_profile"] = name
         m["collisions"] = summary["collisions"]
         write_json(out.path / "metrics.json", m)

@@ -75,6 +75,7 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
         out.info["provenance"] = provenance(p, sc, result)
         out.stage = "computing the metrics"
         m = metrics_mod.compute(result.timeseries, sc, result.parameters, result.network_log)
+        m["claims"] = claims_entry(m, result.parameters)
         m["provenance"] = provenance(p, sc, result)
         (out.path / "metrics.json").write_text(json.dumps(m, indent=2) + "\n")
         files = ["timeseries.csv", "network_log.csv", "metrics.json", "summary.json"]
@@ -104,6 +105,14 @@ def reproduce(name="paper", figures: bool = True, animation: bool = True, durati
     for path in replaced:
         print(f"  replaced the previous results in {path}")
     return m
+
+
+def claims_entry(m: dict, parameters) -> dict:
+    """The ``claims`` entry of a ``metrics.json``: the verdicts of sec. 4.1 (:func:`study.analysis.claims.verdicts`)."""
+    from study.analysis.claims import verdicts
+    return {"value": verdicts(m, parameters), "unit": "verdict",
+            "note": "each claim of sec. 4.1 (study/analysis/claims.py): passed, least margin to its limit "
+                    "(positive: on the passing side, in the claim's unit) and its rows"}
 
 
 def _write_data(folder, result) -> None:

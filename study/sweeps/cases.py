@@ -415,6 +415,8 @@ def run_case(case: dict) -> dict:
             else:
                 m = metrics_mod.compute(res.timeseries, sc, res.parameters, res.network_log)
                 rec["metrics"] = {name: scalar(m, name) for name in case["metrics"]}
+                from study.analysis.claims import verdicts
+                rec["claims"] = verdicts(m, res.parameters)      # the mission outcome, counted by the studies
                 rec["status"] = "done"
                 rec["missing_metrics"] = missing_metrics(m, case["metrics"])
                 if rec["missing_metrics"]:

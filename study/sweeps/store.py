@@ -78,6 +78,23 @@ def _invalid(rec, stem: str) -> str | None:
     return None
 
 
+def claim_columns(claims: dict | None) -> dict:
+    """The claims' verdicts of one record (:func:`study.analysis.claims.verdicts`) as table columns:
+    ``mission_passed`` and, per claim group, ``pass_<group>`` (1, 0 or NaN: not evaluated or not run) and
+    ``margin_<group>`` (the least row margin, in the claim's unit)."""
+    from study.analysis.claims import CLAIMS
+    nan = float("nan")
+    got = (claims or {}).get("claims") or {}
+    out = {"mission_passed": nan if not claims else float(bool(claims.get("passed")))}
+    for c in CLAIMS:
+        v = got.get(c.group) or {}
+        p = v.get("passed")
+        out[f"pass_{c.group}"] = nan if p is None else float(bool(p))
+        m = v.get("margin")
+        out[f"margin_{c.group}"] = nan if m is None else float(m)
+    return out
+
+
 class StudyLocked(RuntimeError):
     """Another driver holds the study folder (exit status 2: nothing was run)."""
 
@@ -135,7 +152,8 @@ class Store:
         body = {**{k: case[k] for k in ("case_id", "study", "index", "seed", "factors", "unit", "inputs")},
                 "requires": case.get("requires"),
                 **{k: rec.get(k) for k in ("status", "failure", "metrics", "wall_time", "simulated_time",
-                                           "worker_pid", "parameters_sha256", "code_sha256", "health")},
+                                           "worker_pid", "parameters_sha256", "code_sha256", "health",
+                                           "claims")},
                 **({"refused": True} if rec.get("refused") else {}),
                 "commit": commit}
         _write_json(self.record_path(case["case_id"]), body, indent=None)
@@ -206,12 +224,16 @@ class Store:
                 row[m] = float("nan") if v is None else float(v)
             row.update({"status": r.get("status", "pending"), "failure": r.get("failure"),
                         "wall_time": r.get("wall_time"), "commit": r.get("commit")})
+            if spec.design.kind == "montecarlo":
+                row.update(claim_columns(r.get("claims")))
             rows.append(row)
         df = pd.DataFrame(rows)
         for f in spec.factors:
             col = df[f.name]
             given = [v for v in col if not (v is None or (isinstance(v, float) and math.isnan(v)))]
-            if given and all(isinstance(v, bool) for v in given):
+            if any(isinstance(v, (list, dict)) for v in given):     # arrays of tables (scenario:faults): as JSON
+                df[f.name] = col.map(lambda v: None if v is None else json.dumps(v, sort_keys=True))
+            elif given and all(isinstance(v, bool) for v in given):
                 # a switch: booleans in both files (nullable: a case at its base value is missing)
                 df[f.name] = pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else bool(v)
                                        for v in col], dtype="boolean")
