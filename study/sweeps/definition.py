@@ -11,7 +11,7 @@ from pathlib import Path
 
 #: The design kinds a study file may name (each has its run and its analysis in
 #: :data:`study.sweeps.kinds.STUDY_KINDS`).
-DESIGNS = ("oat", "grid", "lhs", "sobol", "morris", "saltelli", "optuna")
+DESIGNS = ("oat", "grid", "lhs", "sobol", "morris", "saltelli", "optuna", "montecarlo")
 
 
 class StudyError(ValueError):

@@ -16,6 +16,8 @@ sobol     ``n`` points of a scrambled Sobol sequence (``scipy.stats.qmc.Sobol``,
 morris    ``n`` Morris trajectories of ``levels`` levels (SALib), r (D + 1) points
 saltelli  Saltelli's scheme for Sobol indices (SALib ``sample.sobol``, first and total order), N (D + 2) points
 optuna    points are proposed during the run by an optuna sampler (see :mod:`study.sweeps.tuning`)
+montecarlo  every combination of the factors' values, as grid (one point without factors), each run over
+          every seed: the analysis counts the claims' verdicts (pass rates with Wilson intervals, margins)
 """
 from __future__ import annotations
 
@@ -79,7 +81,7 @@ def points(spec: StudySpec) -> list[Point]:
                 vals[f.name] = v
                 pts.append(Point(len(pts), vals, None))
         return pts
-    if d.kind == "grid":
+    if d.kind in ("grid", "montecarlo"):
         names = [f.name for f in spec.factors]
         combos = itertools.product(*[_levels(f, d.n or 3) for f in spec.factors])
         return [Point(i, dict(zip(names, c)), None) for i, c in enumerate(combos)]

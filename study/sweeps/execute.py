@@ -164,6 +164,10 @@ def run_design(spec: StudySpec, workers=None, dask=None, scheduler=None, retry_f
     # a case a worker refused (its tables, scenario or code differed) is not a result: it runs again
     todo = [c for c in planned if recs.get(c["case_id"], {}).get("status") not in skip
             or recs[c["case_id"]].get("refused")]
+    if spec.design.kind == "montecarlo" and spec.seeds:
+        # seed by seed: a study stopped early holds every point at its first seeds, not some points at all
+        rank = {s: k for k, s in enumerate(spec.seeds)}
+        todo.sort(key=lambda c: (rank.get(c["seed"], 0), c["index"]))
     commit = git_commit()
     t0 = time.perf_counter()
     prior_wall = 0.0

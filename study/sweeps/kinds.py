@@ -10,7 +10,7 @@ from pathlib import Path
 import sys
 
 from study.sweeps import analyze as analyses
-from study.sweeps import size, tuning
+from study.sweeps import montecarlo, size, tuning
 from study.sweeps.definition import StudySpec
 from study.sweeps.execute import run_design
 from study.sweeps.store import Store
@@ -24,6 +24,7 @@ STUDY_KINDS = {
     "morris": (run_design, analyses.morris),
     "saltelli": (run_design, analyses.sobol),
     "optuna": (tuning.tune, tuning.analyze_tuning),
+    "montecarlo": (run_design, montecarlo.analyze_montecarlo),
 }
 
 

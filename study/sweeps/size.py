@@ -62,7 +62,7 @@ def n_points(spec: StudySpec) -> int:
             else:
                 total += d.n or 5               # a level equal to 'paper' is skipped: at most one less
         return total
-    if d.kind == "grid":
+    if d.kind in ("grid", "montecarlo"):
         return math.prod(_levels(f, d.n or 3) for f in spec.factors)
     if d.kind == "morris":
         return d.n * (k + 1)

@@ -29,7 +29,9 @@ Schema (every key is checked; an unknown key at any depth is an error)::
     "trajectory.end" = [20.0, 0.0, 20.0]
 
     [design]
-    kind = "oat"                    # oat | grid | lhs | sobol | morris | saltelli | optuna
+    kind = "oat"                    # oat | grid | lhs | sobol | morris | saltelli | optuna | montecarlo
+                                    # (montecarlo: the grid of the factors' values, none for one point,
+                                    # over every seed; analysed by the claims' pass rates)
     n = 8                           # lhs/sobol: samples; morris: trajectories r; saltelli: base N;
                                     # optuna: trials; oat: levels per factor when a factor has a range
     levels = 4                      # morris only
@@ -52,7 +54,9 @@ Schema (every key is checked; an unknown key at any depth is an error)::
                                                   # or, for a function study, "arg:name"
     low = 5.0                                     # a range (low, high) ...
     high = 40.0
-    # values = [5.0, 10.0, 20.0]                  # ... or a list of values (numbers, booleans, strings)
+    # values = [5.0, 10.0, 20.0]                  # ... or a list of values (numbers, booleans, strings;
+                                                  # for an array-of-tables key of the scenario, such as
+                                                  # "scenario:faults", arrays of tables: [[], [{kind = ...}]])
     scale = false                                 # true: values multiply the base value of every target
     also = ["table1_vehicle_vehicle.csv:R2"]      # further targets set with the same value (or scaled)
     tie = {"table1_vehicle_vehicle.csv:R2" = 2.0} # further targets set to value * coefficient
@@ -96,6 +100,11 @@ def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
+def _is_tables(v) -> bool:
+    """An array of tables (a list of TOML tables, possibly empty): one value of an array-of-tables key."""
+    return isinstance(v, list) and all(isinstance(x, dict) for x in v)
+
+
 def _unknown(d: dict, known, file, where):
     bad = sorted(set(d) - set(known))
     if bad:
@@ -128,13 +137,21 @@ def _factor(i, d, file) -> Factor:
         low, high = float(low), float(high)
     else:
         values = d["values"]
-        if not isinstance(values, list) or not values or not all(
-                _is_num(v) or isinstance(v, (bool, str)) for v in values):
-            raise StudyError(f"{file}: '{where}values' must be a non-empty list of numbers, booleans or strings, got {values!r}")
-        kinds = {"bool" if isinstance(v, bool) else "str" if isinstance(v, str) else "number" for v in values}
+        tables = isinstance(values, list) and bool(values) and all(_is_tables(v) for v in values)
+        if tables and not (isinstance(target, str) and target.startswith("scenario:")):
+            raise StudyError(f"{file}: '{where}values' are arrays of tables, which only a scenario key of "
+                             f"that kind takes (e.g. 'scenario:faults'), not {target!r}")
+        if not isinstance(values, list) or not values or not (tables or all(
+                _is_num(v) or isinstance(v, (bool, str)) for v in values)):
+            raise StudyError(f"{file}: '{where}values' must be a non-empty list of numbers, booleans or strings "
+                             f"(or of arrays of tables for a scenario key such as 'scenario:faults'), got {values!r}")
+        kinds = {"bool" if isinstance(v, bool) else "str" if isinstance(v, str) else "tables" if isinstance(v, list)
+                 else "number" for v in values}
         if len(kinds) > 1:
             raise StudyError(f"{file}: '{where}values' mixes {sorted(kinds)}: give values of one type, got {values!r}")
-        if len({float(v) if _is_num(v) else v for v in values}) != len(values):
+        import json
+        if len({json.dumps(v, sort_keys=True) if tables else float(v) if _is_num(v) else v
+                for v in values}) != len(values):
             # 1 and 1.0 are one value: the same override, the same case key
             raise StudyError(f"{file}: '{where}values' holds repeated values {values!r}")
         values = tuple(values)
@@ -362,7 +379,10 @@ def _build(doc: dict, path: Path, check_targets: bool, name_check: str) -> Study
     if not isinstance(note, str):
         raise StudyError(f"{path}: 'wall_time_note' must be a string")
     raw_factors = doc.get("factors")
-    if not isinstance(raw_factors, list) or not raw_factors:
+    montecarlo = isinstance(doc.get("design"), dict) and doc["design"].get("kind") == "montecarlo"
+    if montecarlo and raw_factors is None:
+        raw_factors = []                  # one scenario over many seeds: a design of one point
+    if not isinstance(raw_factors, list) or (not raw_factors and not montecarlo):
         raise StudyError(f"{path}: at least one [[factors]] table is required")
     raw_factors = [_shared_factor(i, f, path) for i, f in enumerate(raw_factors)]
     factors = tuple(_factor(i, f, path) for i, f in enumerate(raw_factors))
@@ -391,6 +411,14 @@ def _build(doc: dict, path: Path, check_targets: bool, name_check: str) -> Study
     keep = doc.get("keep_timeseries", False)
     if not isinstance(keep, bool) or (keep and function is not None):
         raise StudyError(f"{path}: 'keep_timeseries' must be true or false (scenario studies only), got {keep!r}")
+    if design.kind == "montecarlo":
+        if function is not None or not seeds or len(seeds) < 2:
+            raise StudyError(f"{path}: design 'montecarlo' runs a scenario over 'seeds': give a scenario and at "
+                             f"least 2 seeds, got {seeds!r}")
+        ranged = [f.name for f in factors if f.is_range]
+        if ranged:
+            raise StudyError(f"{path}: design 'montecarlo' crosses the factors' values; factor(s) {ranged} give "
+                             "a range (give 'values')")
     spec = StudySpec(name_check, question.strip(), scenario, function, float(duration) if duration else None,
                      tuple(metrics), tuple(seeds) if seeds else None, float(ewt), note, design, factors, path,
                      fixed=dict(fixed), limit=limit, keep_timeseries=keep, raw=doc)
