@@ -25,6 +25,54 @@ from study.world.sensors import imu_sample, pressure_reading, quantise, sonar_sw
 
 
 @jit
+def track_labels(position, rows, centres, radii, n_obstacles, seabed):
+    """Label of each track row by the body whose surface is nearest to its point ``position - row``
+    (1-based obstacle among the first ``n_obstacles`` spheres, 0 for any other sphere or the seabed,
+    NaN for a row without a track); of equal gaps the first body (see
+    :func:`study.world.runner.track_obstacles`)."""
+    k = rows.shape[0]
+    out = np.full(k, np.nan)
+    for r in range(k):
+        if not (np.isfinite(rows[r, 0]) and np.isfinite(rows[r, 1]) and np.isfinite(rows[r, 2])):
+            continue
+        q0, q1, q2 = position[0] - rows[r, 0], position[1] - rows[r, 1], position[2] - rows[r, 2]
+        best = np.inf
+        arg = -1
+        for s in range(centres.shape[0]):
+            d0, d1, d2 = q0 - centres[s, 0], q1 - centres[s, 1], q2 - centres[s, 2]
+            gap = abs(math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - radii[s])
+            if gap < best:
+                best, arg = gap, s
+        if np.isfinite(seabed) and abs(q2 - seabed) < best:
+            arg = centres.shape[0]
+        if arg >= 0:
+            out[r] = arg + 1.0 if arg < n_obstacles else 0.0
+    return out
+
+
+@jit
+def forces_by_obstacle(labels, track_forces, rows, n_obstacles):
+    """Per obstacle the summed force of its tracks (m, 3) and its first track's row (m, 3; NaN if none),
+    and the summed force of the clutter tracks (3,) (see :func:`study.world.runner.by_obstacle`)."""
+    f = np.zeros((n_obstacles, 3))
+    d = np.full((n_obstacles, 3), np.nan)
+    clutter = np.zeros(3)
+    for r in range(labels.shape[0]):
+        lab = labels[r]
+        if lab >= 1.0:                                  # an obstacle (NaN compares false)
+            o = int(lab) - 1
+            for c in range(3):
+                f[o, c] += track_forces[r, c]
+            if not np.isfinite(d[o, 0]):
+                for c in range(3):
+                    d[o, c] = rows[r, c]
+        elif lab == 0.0:
+            for c in range(3):
+                clutter[c] += track_forces[r, c]
+    return f, d, clutter
+
+
+@jit
 def obstacle_vectors(p, centres, radii, max_range):
     """True rows obstacle surface point -> vehicle at ``p``, NaN beyond ``max_range`` (as
     :meth:`study.world.world.World.ideal_obstacle_vectors`)."""

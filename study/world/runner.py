@@ -96,41 +96,23 @@ def track_obstacles(position, rows, centres, radii, n_obstacles: int | None = No
     (``| |q - c| - r |`` over the spheres ``centres``, ``radii``; ``|q_z - seabed|`` for the seabed). The
     first ``n_obstacles`` spheres (default: all) are the obstacles; the rest (the carried object's and the
     neighbours' stand-ins, :meth:`study.world.world.World.echo_bodies`) and the seabed are clutter.
-    Returns (k,) 1-based obstacle numbers as floats, 0 for a track of clutter, NaN for a row without a track.
+    Returns (k,) 1-based obstacle numbers as floats, 0 for a track of clutter, NaN for a row without a track
+    (compiled: :func:`study.world.kernels.track_labels`).
     """
-    rows = np.asarray(rows, float).reshape(-1, 3)
-    out = np.full(rows.shape[0], np.nan)
-    radii = np.asarray(radii, float).reshape(-1)
+    rows = np.ascontiguousarray(np.asarray(rows, float).reshape(-1, 3))
+    radii = np.ascontiguousarray(np.asarray(radii, float).reshape(-1))
+    centres = np.ascontiguousarray(np.asarray(centres, float).reshape(-1, 3))
     m = len(radii) if n_obstacles is None else int(n_obstacles)
-    if not len(radii) and not np.isfinite(seabed):
-        return out
-    q = np.asarray(position, float)[None, :] - rows
-    gap = np.abs(np.linalg.norm(q[:, None, :] - np.asarray(centres, float).reshape(-1, 3)[None, :, :], axis=2)
-                 - radii[None, :])
-    if np.isfinite(seabed):
-        gap = np.hstack([gap, np.abs(q[:, 2:3] - seabed)])
-    ok = np.all(np.isfinite(rows), axis=1)
-    nearest = np.argmin(gap[ok], axis=1)
-    out[ok] = np.where(nearest < m, nearest + 1.0, 0.0)
-    return out
+    return kernels.track_labels(np.asarray(position, float), rows, centres, radii, m, float(seabed))
 
 
 def by_obstacle(labels, track_forces, rows, n_obstacles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per true obstacle: the sum of the forces of the tracks labelled with it ((m, 3), zero if none),
     and one row of eq. 22 for it ((m, 3), NaN if no track: the row whose label it is; of several, the
-    first); and the sum of the forces of the tracks of clutter (label 0), (3,)."""
-    f = np.zeros((n_obstacles, 3))
-    d = np.full((n_obstacles, 3), np.nan)
-    clutter = np.zeros(3)
-    for r, lab in enumerate(labels):
-        if lab == lab and lab >= 1:                   # not NaN, an obstacle
-            o = int(lab) - 1
-            f[o] += track_forces[r]
-            if not np.isfinite(d[o, 0]):
-                d[o] = rows[r]
-        elif lab == 0:
-            clutter += track_forces[r]
-    return f, d, clutter
+    first); and the sum of the forces of the tracks of clutter (label 0), (3,)
+    (compiled: :func:`study.world.kernels.forces_by_obstacle`)."""
+    return kernels.forces_by_obstacle(np.asarray(labels, float), np.asarray(track_forces, float),
+                                      np.asarray(rows, float).reshape(-1, 3), int(n_obstacles))
 
 
 def columns(n_vehicles: int, n_obstacles: int, n_tracks: int | None = None) -> list[str]:

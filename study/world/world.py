@@ -210,24 +210,35 @@ class World:
         self._hull_spheres = hull_echo_spheres(*(float(x) for x in p.vehicle.dimensions))
         self.seabed = np.inf if self.scenario.seabed_depth is None else float(self.scenario.seabed_depth)
         m, k_obj, k_hull = len(self.obstacle_radii), len(self._object_spheres[1]), len(self._hull_spheres[1])
+        self._echo_cache = None
         # source kind of each sphere index of :meth:`echo_bodies` (the neighbours follow the object)
         self._source_kind = np.concatenate([np.zeros(m, int), np.ones(k_obj, int),
                                             np.full(k_hull * (self.n - 1), 2, int)])
 
     def echo_bodies(self, i: int, truth: dict) -> tuple[np.ndarray, np.ndarray]:
         """Every sphere that echoes in vehicle ``i``'s scanning head, world frame: the obstacles, the carried
-        object at its true pose and the other vehicles' hulls at theirs (``(centres, radii)``)."""
-        oc, orad = self._object_spheres
-        hc, hrad = self._hull_spheres
-        To = truth["object"]
-        parts_c = [self.obstacle_centres, oc @ To[:3, :3].T + To[:3, 3]]
-        parts_r = [self.obstacle_radii, orad]
-        for j in range(self.n):
-            if j != i:
+        object at its true pose and the other vehicles' hulls at theirs (``(centres, radii)``).
+
+        The spheres of every body are placed once per truth sample (the sensors and the recorded row
+        both ask for them); vehicle ``i`` takes them all but its own hull."""
+        cache = self._echo_cache
+        if cache is None or cache[0] is not truth or cache[1] is not self.obstacle_centres:
+            oc, orad = self._object_spheres
+            hc, hrad = self._hull_spheres
+            To = truth["object"]
+            parts = [self.obstacle_centres, oc @ To[:3, :3].T + To[:3, 3]]
+            for j in range(self.n):
                 Tj = truth["poses"][j]
-                parts_c.append(hc @ Tj[:3, :3].T + Tj[:3, 3])
-                parts_r.append(hrad)
-        return np.ascontiguousarray(np.vstack(parts_c)), np.concatenate(parts_r)
+                parts.append(hc @ Tj[:3, :3].T + Tj[:3, 3])
+            radii = np.concatenate([self.obstacle_radii, orad] + [hrad] * self.n)
+            cache = self._echo_cache = (truth, self.obstacle_centres, np.vstack(parts), radii, {})
+        _truth, _obstacles, centres, radii, per_vehicle = cache
+        if i not in per_vehicle:
+            k_hull = len(self._hull_spheres[1])
+            own = len(radii) - k_hull * (self.n - i)          # vehicle i's hull rows: [own, own + k_hull)
+            keep = np.r_[0:own, own + k_hull:len(radii)]
+            per_vehicle[i] = (np.ascontiguousarray(centres[keep]), radii[keep])
+        return per_vehicle[i]
 
     def echo_source_counts(self, i: int) -> np.ndarray:
         """How many of vehicle ``i``'s held returns came from each kind of :data:`ECHO_SOURCES` (world side)."""
