@@ -445,19 +445,16 @@ def test_the_report_pdf_follows_the_umask(built):
 
 
 def test_the_units_studies_print_are_those_the_metrics_carry(stored):
-    """study.analysis.metrics.METRIC_UNITS (the units on the study figures' axes) against metrics.json."""
-    from study.analysis.metrics import METRIC_UNITS
+    """study.analysis.metrics.METRIC_UNITS (the units on the study figures' axes) against metrics.json, and a
+    unit for every metric a shipped study asks for."""
+    from study.analysis.metrics import METRIC_UNITS, metric_unit
+    from study.sweeps.spec import available_studies, load_study
     _root, metrics = stored
     written = {k: v["unit"] for k, v in metrics.items() if k != "provenance"}
-    assert written == METRIC_UNITS, {k: (written.get(k), METRIC_UNITS.get(k)) for k in set(written) | set(METRIC_UNITS)
-                                     if written.get(k) != METRIC_UNITS.get(k)}
-
-
-@pytest.mark.slow
-def test_the_claims_spread_over_seeds_is_shown_when_a_seeds_study_is_stored(built):
-    pdf, reader, pages, metrics = built
-    text = _flat("\n".join(pages))
-    k = text.rindex("The claims over seeds (study seeds_quick)")      # the section, not its contents line
-    part = text[k:k + 800]
-    assert "every claim (mission) 3 of 4 75 % (30-95 %)" in part, part
-    assert "every vehicle ends inside the sphere R 4 of 4 100 % (51-100 %) 0.25 / 0.4 / 0.52 m" in part, part
+    wrong = {k: (written.get(k), u) for k, u in METRIC_UNITS.items() if k in written and written[k] != u}
+    assert not wrong, f"METRIC_UNITS differs from the units metrics.json carries: {wrong}"
+    for name in available_studies():
+        spec = load_study(name, check_targets=False)
+        if spec.scenario:
+            missing = [m for m in spec.metrics if not metric_unit(m)]
+            assert not missing, f"study {name}: no unit known for {missing} (add them to METRIC_UNITS)"

@@ -1787,7 +1787,7 @@ def _assumed_appendix(doc: _Doc, n_vehicles: int = 4) -> list[tuple[str, int, in
 def _grasps_in_use(body, n_vehicles: int):
     """The grasp rows of the vehicles the run has (gK_* for K <= n), plus one line counting the others."""
     def used(sym):
-        m = re.match(r"g(\d+)_", sym)
+        m = re.match(r"g(\d+)_", sym) or re.match(r"n(\d+)_v", sym)     # a vehicle's grasp, or a larger layout
         return m is None or int(m.group(1)) <= n_vehicles
     keep = [b for b in body if used(b[0])]
     if len(keep) < len(body):

@@ -398,7 +398,7 @@ def grid(df, summary, rows, figs, out, notes, store=None):
         ms = summary["metrics"]
         ncol = min(3, len(ms))
         nrow = math.ceil(len(ms) / ncol)
-        fig = Figure(figsize=(3.6 * ncol, 3.0 * nrow))
+        fig = Figure(figsize=(6.4, 2.1 * nrow + 0.3))          # the report's width: printed unscaled
         for k, metric in enumerate(ms):
             ax = fig.add_subplot(nrow, ncol, k + 1)
             g = ok.groupby(f["name"])[metric]
@@ -413,8 +413,8 @@ def grid(df, summary, rows, figs, out, notes, store=None):
             pv = f.get("paper")
             if isinstance(pv, (int, float)) and not isinstance(pv, bool):
                 ax.axvline(pv, color="r", ls="--", lw=1, label="paper")
-            ax.set_xlabel(_axis(f), fontsize=8)
-            ax.set_title(metric, fontsize=8)
+            ax.set_xlabel(_axis(f), fontsize=7)
+            ax.set_title(metric.replace("estimation_error.", "est. error ").replace("_", " "), fontsize=7)
             ax.tick_params(labelsize=7)
             ax.ticklabel_format(axis="y", useOffset=False, style="sci", scilimits=(-3, 4))
         fig.tight_layout()
