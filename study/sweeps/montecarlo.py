@@ -276,8 +276,8 @@ def _worst_case(df, done, store, figs, out, notes):
             series.insert(0, (f"nominal, seed {worst.seed}", pd.read_parquet(p), "k"))
     rec = store.records().get(worst.case_id, {})
     faults = dict((k, v) for k, v in (rec.get("inputs") or {}).get("scenario_overrides", [])).get("faults") or []
-    fig = Figure(figsize=(13.0, 3.8))
-    ax1, ax2, ax3 = (fig.add_subplot(1, 3, k) for k in (1, 2, 3))
+    fig = Figure(figsize=(17.0, 3.9))
+    ax1, ax2, ax3, ax4 = (fig.add_subplot(1, 4, k) for k in (1, 2, 3, 4))
     summary = store.read_summary()
     obstacles = _obstacles(summary)
     for lab, ts, colour in series:
@@ -291,12 +291,15 @@ def _worst_case(df, done, store, figs, out, notes):
         if obstacles:
             clear = np.min([np.linalg.norm(P[i] - c, axis=1) - r for i in range(n) for c, r in obstacles], axis=0)
             ax3.plot(t, clear, color=colour, lw=1, label=lab)
+        used = [f"v{i}_gd_used" for i in range(1, n + 1)]
+        if all(c in ts for c in used):               # what the vehicles' degradation left acting
+            ax4.plot(t, ts[used].sum(axis=1), color=colour, lw=1, label=lab)
     for c, r in obstacles:
         ax1.add_patch(Circle((c[0], c[1]), r, color="0.6", alpha=0.5))
     for f in faults:
         dur = f.get("duration", "permanent")
         end = series[-1][1]["t"].iloc[-1] if dur == "permanent" else f["start"] + float(dur)
-        for ax in (ax2, ax3):
+        for ax in (ax2, ax3, ax4):
             ax.axvspan(f["start"], end, color="C3", alpha=0.08)
     ax1.set_aspect("equal")
     ax1.set_xlabel("x [m] (north)")
@@ -308,12 +311,16 @@ def _worst_case(df, done, store, figs, out, notes):
     ax3.set_xlabel("t [s]")
     ax3.set_ylabel("least vehicle-obstacle distance [m]")
     ax3.set_title("vehicle origin to the nearest sphere surface", fontsize=9)
+    ax4.set_xlabel("t [s]")
+    ax4.set_ylabel("vehicles")
+    ax4.set_title("vehicles whose swarm potential acts", fontsize=9)
     ax2.legend(fontsize=7)
     fig.tight_layout()
     save_figure(fig, out, "worst_case", figs,
                 f"The worst case of the study ({worst.point}, seed {worst.seed}: {int(worst.score)} of {len(CLAIMS)} "
                 "claims pass) beside the nominal case of the same seed: the object's path, the swarm centre's "
-                "distance to G_d and the least vehicle-obstacle distance; shaded: the fault's window.")
+                "distance to G_d, the least vehicle-obstacle distance and the number of vehicles whose swarm "
+                "potential acts (fresh G_d and a trusted own position); shaded: the fault's window.")
     notes.append(f"worst case: {worst.point}, seed {worst.seed}, {int(worst.score)} of {len(CLAIMS)} claims pass.")
 
 
