@@ -65,8 +65,12 @@ METRIC_AGREEMENT = {
     "arrival_time": (1.0, "s: the 1 cm trajectory tolerance crossed at 1 cm/s, a slow final approach to the "
                           "sphere; ten control periods of the sampled time series"),
     "control_effort": (0.1, "N: as vehicle1_mean_force, 1 % of a swarm force of about 10 N"),
-    "tilt_acceleration_slope": (0.05, "a slope of 0-1 and tilt errors of 1e-4 rad: five percentage points of "
-                                      "the slope, far above the rms values"),
+    "tilt_acceleration_slope": (0.15, "a diagnostic of the attitude filter that no claim judges: it regresses "
+                                      "tilt errors of about 1e-4 rad on accelerations of about 1.5e-4 g, whose "
+                                      "high-frequency part the integrator (spectral radius 0) damps more at "
+                                      "larger steps; measured 0.056 (h/2) and 0.090 (h/4) on a slope of 0.82, so "
+                                      "0.15 bounds that and still catches a changed filter gain (0.74 -> 0.46 "
+                                      "between k_P = 3 and 0.3 rad/s)"),
     "sonar_clutter": (0.5, "half a held return per vehicle; the clutter fractions, times (s) and forces (N) "
                            "are those of the few seconds before the neighbours' first positions"),
 }
