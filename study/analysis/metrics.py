@@ -300,6 +300,9 @@ def compute(df: pd.DataFrame, scenario, parameters, network_log: pd.DataFrame | 
     # NaN (as err_stats) while no neighbour position has arrived: a run shorter than the first beacon and slot
     dnb = df[[f"v{i}_dnb_err" for i in range(1, n + 1)]].to_numpy(float)
     est["neighbour_vectors"]["max"] = float(np.nanmax(dnb)) if np.isfinite(dnb).any() else float("nan")
+    scols = [f"v{i}_dsw_err" for i in range(1, n + 1)]
+    if all(c in df.columns for c in scols):       # runs stored before the swarm vector was recorded lack it
+        est["swarm_vector"] = err_stats(scols)
     ocols = [f"v{i}_dobs{k}_err" for i in range(1, n + 1) for k in range(1, len(scenario.obstacles) + 1)]
     if ocols:
         est["obstacle_vectors"] = err_stats(ocols)

@@ -1218,12 +1218,14 @@ def outside_rows(m: dict, p) -> list[list[str]]:
         return (m.get(key) or {}).get("value")
     out = []
     e = v("estimation_error") or {}
+    readings = {"obstacle_vectors": "no claim on this one", "world_position": "the claim checks the rms only",
+                "vehicle_end_effector": "grasp geometry",
+                "swarm_vector": "what the swarm potential used, against the true vehicle minus the planned G_d"}
     for key, label in (("obstacle_vectors", "obstacle vectors"), ("world_position", "world position"),
-                       ("vehicle_end_effector", "vehicle to end-effector")):
+                       ("swarm_vector", "vehicle to G_d"), ("vehicle_end_effector", "vehicle to end-effector")):
         if key in e:
             out.append([f"estimation error, {label} (rms / max)", f"{_fmt(e[key]['rms'])} / {_fmt(e[key]['max'])} m",
-                        "no claim on this one" if key == "obstacle_vectors" else
-                        ("the claim checks the rms only" if key == "world_position" else "grasp geometry")])
+                        readings[key]])
     acc = v("max_vehicle_acceleration_startup")
     if acc is not None:
         moving = v("max_vehicle_acceleration")

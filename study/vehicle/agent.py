@@ -182,6 +182,7 @@ class AgentOutput:
     d_ee: np.ndarray | None = None       #: estimated eta_v - eta_ee (eq. 21), world frame
     d_obstacles: np.ndarray | None = None   #: estimated surface point -> vehicle rows (eq. 22), NaN = not seen
     status: "DegradationStatus | None" = None   #: what the graceful degradation left in use this period
+    d_swarm: np.ndarray | None = None    #: estimated eta - G_d the swarm potential used (None: it did not act)
 
 
 class DegradationStatus(NamedTuple):
@@ -482,6 +483,7 @@ class VehicleAgent:
         return AgentOutput(thrust=S, q_ref=q_ref.copy(), wrench=achieved, saturated=self._saturated, forces=forces,
                            R_est=R_wv, position_est=position, eta_obj=eta_obj, d_neighbours=d_nb,
                            d_ee=np.asarray(d_ee, float), d_obstacles=d_obs,
+                           d_swarm=None if d_swarm is None else np.asarray(d_swarm, float),
                            status=DegradationStatus(
                                neighbours_used=len(d_nb), gd_used=bool(ideal is not None or d_swarm is not None),
                                holding=bool(dg is not None and self._prop.sigma() > dg.position_sigma_max),

@@ -8,6 +8,7 @@ speed) stops with a message naming the time and the cause and keeps the results 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import tempfile
@@ -137,7 +138,8 @@ def columns(n_vehicles: int, n_obstacles: int, n_tracks: int | None = None) -> l
     for i in range(1, n_vehicles + 1):
         cols += [f"v{i}_est_{c}" for c in "xyz"]
         cols += [f"v{i}_est_roll", f"v{i}_est_pitch", f"v{i}_est_yaw"]
-        cols += [f"v{i}_dnb_err", f"v{i}_dnb_rms", f"v{i}_dee_err"] + [f"v{i}_dobs{k + 1}_err" for k in range(n_obstacles)]
+        cols += [f"v{i}_dnb_err", f"v{i}_dnb_rms", f"v{i}_dee_err", f"v{i}_dsw_err"]
+        cols += [f"v{i}_dobs{k + 1}_err" for k in range(n_obstacles)]
         cols += [f"v{i}_saturated", f"v{i}_thrust_max", f"v{i}_grasp_force", f"v{i}_grasp_torque"]
     for i in range(1, n_vehicles + 1):
         for k in range(1, n_tracks + 1):
@@ -223,6 +225,11 @@ def _row(world: World, t: float, truth: dict) -> dict:
             positions, i, np.array(list(nb), dtype=np.int64), d_nb, np.asarray(out.d_ee, float),
             truth["ee"][i][:3, 3], d_obs, centres, radii, max_range, False, out.thrust)      # rows by identity
         row[v + "dnb_err"], row[v + "dnb_rms"], row[v + "dee_err"] = dnb_err, dnb_rms, dee_err
+        # the swarm vector eta_i - G_d the agent used against the true one (G_d: the planned path, where the
+        # surface vehicle keeps station by eq. 20); NaN while the swarm potential did not act
+        ds = out.d_swarm
+        row[v + "dsw_err"] = (math.nan if ds is None else
+                              math.sqrt(sum((ds[c] - (positions[i][c] - gd[c])) ** 2 for c in range(3))))
         row.update(zip(keys["dobs"][i], dobs.tolist()))
         row[v + "saturated"] = float(out.saturated)
         row[v + "thrust_max"] = thrust_max
