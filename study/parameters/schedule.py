@@ -415,7 +415,7 @@ class Schedule:
 
 def lowest_bit_rate(params: NetworkParameters, n_vehicles: int, tick: float,
                     upper: float = 1e6, drift_sigma: float = 0.0) -> float | None:
-    """Lowest bit rate (bit/s, rounded up to 1 bit/s) at which the schedule still fits.
+    """Lowest whole bit rate (bit/s) at which the schedule still fits.
 
     The frame length only shrinks as the bit rate grows, so a bisection finds the threshold.
     None if it does not fit even at ``upper``.
@@ -429,18 +429,19 @@ def lowest_bit_rate(params: NetworkParameters, n_vehicles: int, tick: float,
         s.slots, s.frame, s.turnaround = Schedule._layout(q, n_vehicles, tick, drift_sigma)
         return not s.problems()
 
-    if not fits(upper):
+    hi = int(math.ceil(upper))
+    if not fits(hi):
         return None
-    lo, hi = 1.0, float(upper)
+    lo = 1
     if fits(lo):
-        return lo
-    while hi - lo > 0.5:
-        mid = 0.5 * (lo + hi)
+        return float(lo)
+    while hi - lo > 1:              # on whole bit rates: lo never fits, hi always does
+        mid = (lo + hi) // 2
         if fits(mid):
             hi = mid
         else:
             lo = mid
-    return float(math.ceil(hi))
+    return float(hi)
 
 
 def n_vehicles_of(parameters) -> int:
