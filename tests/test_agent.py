@@ -150,3 +150,27 @@ def test_agents_broadcast_positions_on_their_slots_and_receive_them(params):
         assert np.all(lag < params.network.max_range / params.network.sound_speed), f"vehicle {i + 1}: {lag}"
     for i, agent in enumerate(w.agents):
         assert set(agent._others_obj) == set(range(4)) - {i}, f"agent {i+1} knows {sorted(agent._others_obj)}"
+
+
+def test_gps_error_shared_by_fix_and_its_gd_cancels_in_the_swarm_vector(world):
+    """Eq. 19-20: a USBL fix carries G_d formed with the surface position of the fix instant, so a GPS
+    error of that instant (absent from the last G_d broadcast) moves eta_i and G_d alike."""
+    import copy
+    rate = np.array([0.1, 0.02, 0.0])
+    broadcast = (0.0, np.array([1.0, 2.0, 20.0]), rate)       # G_d broadcast at t = 0, GPS error of t = 0
+    gps_error = np.array([0.7, -0.4, 0.0])                     # the GPS error of the fix instants
+    a, b = copy.deepcopy(world.agents[0]), copy.deepcopy(world.agents[0])
+    for agent, e in ((a, np.zeros(3)), (b, gps_error)):
+        agent._gd, agent._gd_seen = broadcast, 0.0
+        for t_fix in (2.0, 7.0, 12.0):
+            true_gd = broadcast[1] + rate * t_fix
+            eta = true_gd + np.array([3.0, -1.0, 0.0]) + 0.05 * t_fix * np.array([1.0, 0.0, 0.0])
+            agent._prop.predict(t_fix + 0.5, np.zeros(2))
+            agent._use_fix(t_fix + 0.5, eta + e, true_gd + e, t_fix)
+        agent._prop.predict(14.0, np.zeros(2))
+    d_a = a._prop.position()[:2] - a._desired_position(14.0)[:2]
+    d_b = b._prop.position()[:2] - b._desired_position(14.0)[:2]
+    shift = b._prop.position()[:2] - a._prop.position()[:2]
+    assert np.allclose(shift, gps_error[:2], atol=1e-9), "the world estimate carries the fixes' GPS error"
+    assert np.allclose(d_b, d_a, atol=1e-9), \
+        f"swarm vector eta_i - G_d moved by {d_b - d_a} m with a GPS error common to the fixes and their G_d"

@@ -206,7 +206,8 @@ def test_schedule_is_collision_free_on_the_simulated_channel_for_random_geometri
         for e in s.due_timed(None, 60.0):
             pos = rng.uniform(-half, half, size=(n + 1, 3))
             if e.kind == "position":
-                net.send(e.t, e.src, None, "position", np.zeros(7 if e.src == p.usbl_index else 3), pos)
+                values = p.capacity("position") if e.src == p.usbl_index else 3      # with a relayed fix
+                net.send(e.t, e.src, None, "position", np.zeros(values), pos)
             elif e.kind == "usbl_ping":
                 net.send(e.t, SURFACE, p.usbl_index, "usbl_ping", [], pos)
             elif e.kind == "usbl_reply":

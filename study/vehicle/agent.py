@@ -10,7 +10,8 @@ This is what makes the estimation decentralized by construction rather than by c
 
 Pipeline per period (Fig. 8, 13, 14): inbox -> attitude (Mahony, eq. 39-42) and depth (eq. 43-45)
 -> own position in the object frame (eq. 16) -> neighbour vectors (eq. 17-18) -> world position
-(eq. 19 at each relayed fix, propagated in between) and G_d (eq. 20) -> end-effector and obstacle
+(eq. 19 at each relayed fix, propagated in between) and G_d (eq. 20, with the surface position of
+the last fix instant) -> end-effector and obstacle
 vectors (eq. 21-22) -> potential forces (eq. 1-15) -> vehicle controller (Fig. 13) -> allocation
 (tau = H S) and arm CLIK (Fig. 14).
 """
@@ -47,6 +48,9 @@ from study.vehicle.potentials import (
 
 #: Stand-in distance vector for an obstacle the echosounder does not see: beyond any influence.
 _FAR = np.array([1e9, 0.0, 0.0])
+#: Values of a USBL fix as the surface vehicle sends it and a vehicle relays it: world position (3), the
+#: surface clock's fix time, G_d of the fix instant (3) (network.csv usbl_message_bytes)
+_FIX_VALUES = 7
 
 
 @dataclass(frozen=True)
@@ -307,6 +311,7 @@ class VehicleAgent:
             fix_sigma=max(float(np.hypot(k.sensors.gps_sigma, k.sensors.usbl_sigma_range_min)), 1e-3),
             accel_sigma=est.propagator_accel_sigma(k.sensors, k.control.dt, k.g),
             velocity_sigma=k.sensors.nav_velocity_sigma0)
+        self._gd_fix = None                # (own time, G_d) at the last fix instant, see _use_fix
         self._vehicle_ctrl = VehicleController(k.control)
         self._alloc = ThrusterAllocator(k.H, k.max_thrust)
         dg = k.degradation
@@ -343,25 +348,42 @@ class VehicleAgent:
             if m.kind == "position":
                 self._others_obj[m.src] = np.array(m.payload[:3])
                 self._others_seen[m.src] = t
-                if len(m.payload) >= 7:          # a relayed USBL fix rides in this message (eq. 19)
-                    self._use_relay(t, m.payload[3:7], eta_obj, self._others_obj[m.src], R_wv, R_ov)
+                if len(m.payload) >= 3 + _FIX_VALUES:    # a relayed USBL fix rides in this message (eq. 19)
+                    self._use_relay(t, m.payload[3:3 + _FIX_VALUES], eta_obj, self._others_obj[m.src], R_wv, R_ov)
             elif m.kind == "gd":
                 # G_d and its rate from the surface vehicle's GPS filter (eq. 20), stamped by its clock;
                 # between the low-rate broadcasts G_d is extrapolated along the rate
                 self._gd = (self._surface_to_own(m.stamp), np.array(m.payload[:3]), np.array(m.payload[3:6]))
                 self._gd_seen = t
             elif m.kind == "usbl_fix":
-                # own world fix from the surface vehicle [x, y, z, t_fix]: use it, and relay it in the
-                # next own position message (eq. 19)
-                fix, t_fix = np.array(m.payload[:3]), float(m.payload[3])
-                self._prop.fix(t, fix[:2], t_meas=self._surface_to_own(t_fix))
-                self._relay = np.append(fix, t_fix)        # relayed with the surface clock's fix time
+                # own fix from the surface vehicle [x, y, z, t_fix, G_d(t_fix)]: use it, and relay it
+                # in the next own position message (eq. 19)
+                fix = np.array(m.payload[:_FIX_VALUES])
+                self._use_fix(t, fix[:3], fix[4:7], float(fix[3]))
+                self._relay = fix                  # relayed with the surface clock's fix time
             elif m.kind == "relay_fix" and m.src in self._others_obj:
-                self._use_relay(t, m.payload[:4], eta_obj, self._others_obj[m.src], R_wv, R_ov)
+                self._use_relay(t, m.payload[:_FIX_VALUES], eta_obj, self._others_obj[m.src], R_wv, R_ov)
 
     def _use_relay(self, t, fix, eta_obj, eta_src_obj, R_wv, R_ov):
+        """Eq. 19 applied to a neighbour's relayed fix; G_d of the fix instant is the same for all."""
         own = est.world_position_from_fix(np.array(fix[:3]), eta_obj, eta_src_obj, R_wv, R_ov)
-        self._prop.fix(t, own[:2], t_meas=self._surface_to_own(float(fix[3])))
+        self._use_fix(t, own, fix[4:7], float(fix[3]))
+
+    def _use_fix(self, t, world, gd_fix, t_fix):
+        """Correct the world position with one fix taken at the surface clock's ``t_fix``, and keep
+        ``gd_fix``, G_d of that instant.
+
+        Eq. 19 (the fix) and eq. 20 (G_d) both contain the surface vehicle's GPS position. A G_d
+        broadcast is formed with it at another instant (up to the G_d period apart), so that GPS error
+        would not cancel in ``eta_i - G_d`` (Table 4, II). The surface vehicle therefore sends with
+        each fix G_d formed with its position of the fix instant; :meth:`_desired_position` starts
+        from it instead of the broadcast's position (the broadcast still gives the rate and the
+        freshness). The world filter blends several fixes, so only the GPS error they share cancels:
+        with the 5 cm RTK GPS of sensors.csv the swarm vector's error falls, while with a 1 m GPS,
+        whose fix weight spreads the blend over minutes of a drifting error, it does not."""
+        t_meas = self._surface_to_own(t_fix)
+        self._prop.fix(t, world[:2], t_meas=t_meas)
+        self._gd_fix = (t_meas, np.array(gd_fix, float))
 
     def _desired_position(self, t):
         """G_d(t) from the last broadcast (eq. 20) extrapolated along its rate; None before the first."""
@@ -371,6 +393,8 @@ class VehicleAgent:
         if dg is not None and not fresh(self._gd_seen, t, dg.gd_max_age):
             return None                    # stale: no longer drives the swarm potential
         t1, g1, v1 = self._gd
+        if self._gd_fix is not None:       # G_d of the last fix instant (see _use_fix), along the same rate
+            t1, g1 = self._gd_fix
         return g1 + v1 * (t - t1)
 
     # -- one control period --------------------------------------------------------------

@@ -383,7 +383,10 @@ class World:
                 rosv, vel = self.rosv_estimate()
                 rosv = rosv + vel * (clock.local(t_rep) - local)         # its own estimate at the reply instant
                 fix = rosv + self.usbl.measure(p_k - self.surface_vehicle_position(t_rep))   # eq. 38 + filtered GPS
-                self._usbl_pending[sent[0].msg_id] = np.append(fix, clock.local(t_rep))
+                # G_d of the same instant (eq. 20): fix and G_d share one GPS error, which then cancels
+                # in the vehicle's eta - G_d
+                gd_fix = rosv - self.scenario.surface_offset
+                self._usbl_pending[sent[0].msg_id] = np.concatenate([fix, [clock.local(t_rep)], gd_fix])
         # the slots of the coming control period on the surface clock, each sent when that clock reads it
         horizon = local + self.dt
         for ev in self.schedule.due_timed(self._surface_horizon, horizon):
