@@ -346,13 +346,15 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
             world.advance_thrusters(state["h"])
         return True
 
-    world.settle()                                     # the object's weight carried before t = 0
+    with clock("solve"):                               # the settling is solver work (and its fluid loads)
+        world.settle()                                 # the object's weight carried before t = 0
     model.add_prestep(hook)
     settings = model.simulation_settings(T)
     interrupted = False
     solver_log = ""
     try:
-        hook(model.mbs, 0.0)                           # the first control period acts on the initial state
+        with clock("solve"):                           # so that every hook call nests in "solve"
+            hook(model.mbs, 0.0)                       # the first control period acts on the initial state
         with _solver_output() as log, clock("solve"):
             exu.SolveDynamic(model.mbs, settings)
         solver_log = log.text

@@ -6,7 +6,8 @@ up in :attr:`PartTimer.seconds`. Without a timer the runner uses :data:`NO_TIMER
 
 Parts of a scenario run (the names the runner and the model use):
 
-* ``solve``: the whole ``exudyn.SolveDynamic`` call;
+* ``solve``: the ``exudyn.SolveDynamic`` calls (the settling before t = 0 and the run) and the first
+  control period before the run's call, so that every part below nests in it;
 * ``fluid``: the fluid-load update in the model's pre-step (:meth:`mbs_models.hydrodynamics.HydroLoads.update`);
 * ``hook``: the runner's once-per-step function (everything below, plus its own bookkeeping);
 * ``truth``: reading the true state (``World.read_truth``);
