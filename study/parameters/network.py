@@ -68,7 +68,7 @@ FLOAT_BYTES = 4
 
 
 # Who may send each kind: 'vehicle' or 'surface'.
-_SENDER = {"position": "vehicle", "usbl_fix": "surface", "relay_fix": "vehicle", "gd": "surface",
+SENDER = {"position": "vehicle", "usbl_fix": "surface", "relay_fix": "vehicle", "gd": "surface",
            "usbl_ping": "surface", "usbl_reply": "vehicle"}
 
 
@@ -82,7 +82,7 @@ _PAYLOAD_SYMBOL = {
 
 
 # Kinds that are short modem signals (no header, no payload): their size is usbl_ping_bytes.
-_PING_KINDS = ("usbl_ping", "usbl_reply")
+PING_KINDS = ("usbl_ping", "usbl_reply")
 
 
 _INT_SYMBOLS = ("usbl_vehicle", "header_bytes", "position_message_bytes",
@@ -92,7 +92,8 @@ _INT_SYMBOLS = ("usbl_vehicle", "header_bytes", "position_message_bytes",
 _FLOAT_DTYPES = {4: np.float32, 8: np.float64}
 
 
-def _check_kind(kind: str) -> None:
+def check_kind(kind: str) -> None:
+    """Raise ValueError unless ``kind`` is one of :data:`KINDS`."""
     if kind not in KINDS:
         raise ValueError(f"unknown message kind {kind!r}; expected one of {KINDS}")
 
@@ -241,8 +242,8 @@ class NetworkParameters:
 
     def payload_bytes(self, kind: str) -> int:
         """Payload bytes of a message of ``kind`` (header excluded; 0 for the USBL ping and reply)."""
-        _check_kind(kind)
-        if kind in _PING_KINDS:
+        check_kind(kind)
+        if kind in PING_KINDS:
             return 0
         return getattr(self, _PAYLOAD_SYMBOL[kind])
 
@@ -252,8 +253,8 @@ class NetworkParameters:
 
     def message_bytes(self, kind: str) -> int:
         """Total bytes (header + payload) of a message of ``kind``; ``usbl_ping_bytes`` for ping and reply."""
-        _check_kind(kind)
-        if kind in _PING_KINDS:
+        check_kind(kind)
+        if kind in PING_KINDS:
             return self.usbl_ping_bytes
         return self.header_bytes + self.payload_bytes(kind)
 

@@ -9,7 +9,7 @@ from typing import Mapping
 
 import numpy as np
 
-from study.parameters.reader import ParameterError
+from study.parameters.reader import ParameterError, read_only
 
 __all__ = [
     "TABLE_FILE",
@@ -103,12 +103,6 @@ _NOISE_SYMBOLS = (
     "encoder_resolution", "mag_cal_hard_iron_sigma", "mag_cal_soft_iron_sigma",
     "clock_offset_sigma", "clock_drift_sigma", "mag_object_disturbance", "mag_declination_error",
 )
-
-
-def _ro(values, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.array(values, dtype=float).reshape(shape)
-    arr.setflags(write=False)
-    return arr
 
 
 # --------------------------------------------------------------------------- parameters
@@ -377,22 +371,22 @@ class SensorParameters:
     @property
     def H_d(self) -> np.ndarray:
         """Hard-iron offset of eq. 41 in the body frame, uT, shape (3,)."""
-        return _ro([self.H_d_x, self.H_d_y, self.H_d_z], (3,))
+        return read_only([self.H_d_x, self.H_d_y, self.H_d_z], (3,))
 
     @property
     def W(self) -> np.ndarray:
         """Soft-iron matrix of eq. 41, shape (3, 3)."""
-        return _ro([getattr(self, name) for name in _W_NAMES], (3, 3))
+        return read_only([getattr(self, name) for name in _W_NAMES], (3, 3))
 
     @property
     def H_N(self) -> np.ndarray:
         """Earth magnetic field in the world NED frame, uT, shape (3,)."""
-        return _ro([self.H_N_x, self.H_N_y, self.H_N_z], (3,))
+        return read_only([self.H_N_x, self.H_N_y, self.H_N_z], (3,))
 
     @property
     def att_sigma_rpy(self) -> np.ndarray:
         """Std of roll, pitch, yaw of the eq. 42 output model, rad, shape (3,)."""
-        return _ro(np.radians([self.att_sigma_roll_pitch, self.att_sigma_roll_pitch,
+        return read_only(np.radians([self.att_sigma_roll_pitch, self.att_sigma_roll_pitch,
                                self.att_sigma_yaw]), (3,))
 
     @property

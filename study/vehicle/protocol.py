@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from study.parameters.network import _PING_KINDS, _SENDER, _check_kind
+from study.parameters.network import PING_KINDS, SENDER, check_kind
 
 __all__ = [
     "Message",
@@ -100,7 +100,9 @@ class ScheduleClock:
         return float(schedule_time) - self.correction
 
 
-def _pop_due(heap: list, t: float) -> list[Message]:
+def pop_arrived(heap: list, t: float) -> list[Message]:
+    """Remove and return the live messages of ``heap`` received by ``t`` (the receiver's clock), oldest
+    first: the one reader of the arrival heaps of the inboxes and of the network's in-flight queues."""
     # heap entries are [t_received (receiver's clock), seq, Message, alive]; a copy destroyed by a later
     # overlapping transmission is marked not alive and skipped
     out = []
@@ -143,7 +145,7 @@ class Inbox:
         list of Message
             In arrival order (ties in send order); each message is returned once.
         """
-        return _pop_due(self._queue, t)
+        return pop_arrived(self._queue, t)
 
 
 class Outbox:
@@ -177,9 +179,9 @@ class Outbox:
             Send time on the vehicle's own clock (s): the modem transmits when its clock reads it
             (its slot), or at once if that has passed; None: at once.
         """
-        _check_kind(kind)
-        if kind in _PING_KINDS:
+        check_kind(kind)
+        if kind in PING_KINDS:
             raise ValueError(f"{kind!r} is a modem signal; the world sends it, not the agent")
-        if _SENDER[kind] != "vehicle":
+        if SENDER[kind] != "vehicle":
             raise ValueError(f"a vehicle cannot send {kind!r} messages")
         self._queue.append((kind, dst, np.array(payload, dtype=float, copy=True), None if at is None else float(at)))

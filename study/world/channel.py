@@ -97,11 +97,11 @@ import numpy as np
 
 from study.parameters.network import (
     _FLOAT_DTYPES,
-    _SENDER,
+    SENDER,
     SURFACE,
     TABLE_FILE,
     NetworkParameters,
-    _check_kind,
+    check_kind,
 )
 from study.parameters.schedule import (
     Schedule,
@@ -109,7 +109,7 @@ from study.parameters.schedule import (
     lowest_bit_rate,
     n_vehicles_of,
 )
-from study.vehicle.protocol import Inbox, Message, Outbox, _pop_due
+from study.vehicle.protocol import Inbox, Message, Outbox, pop_arrived
 
 __all__ = [
     "LogRecord",
@@ -341,8 +341,8 @@ class AcousticNetwork:
         t = float(t)
         if not math.isfinite(t):
             raise ValueError(f"send time must be finite, got {t}")
-        _check_kind(kind)
-        if _SENDER[kind] == "surface":
+        check_kind(kind)
+        if SENDER[kind] == "surface":
             if src != SURFACE:
                 raise ValueError(f"{kind!r} messages are sent by the surface vehicle (-1), "
                                  f"not {src!r}")
@@ -490,7 +490,7 @@ class AcousticNetwork:
             is returned once, by whichever is called first.
         """
         self.release(t)
-        return {i: _pop_due(q, float(self._clock(i, t))) for i, q in enumerate(self._arrived)}
+        return {i: pop_arrived(q, float(self._clock(i, t))) for i, q in enumerate(self._arrived)}
 
     def in_flight(self) -> int:
         """Number of message copies sent but not yet popped (in flight, or arrived and not yet read)."""

@@ -41,7 +41,8 @@ import numpy as np
 
 from mbs_models._jit import jit
 from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
-from study.parameters.sensors import SensorParameters, _ro
+from study.parameters.reader import read_only
+from study.parameters.sensors import SensorParameters
 from mbs_models.rotations import cross
 from study.vehicle.attitude import (
     _positive,
@@ -123,7 +124,7 @@ def calibration_estimate(params: SensorParameters, rng: np.random.Generator) -> 
     """
     W = np.array(params.W) + params.mag_cal_soft_iron_sigma * rng.standard_normal((3, 3))
     H = np.array(params.H_d) + params.mag_cal_hard_iron_sigma * rng.standard_normal(3)
-    return _ro(W, (3, 3)), _ro(H, (3,))
+    return read_only(W, (3, 3)), read_only(H, (3,))
 
 
 def object_disturbance(params: SensorParameters, rng: np.random.Generator) -> np.ndarray:
@@ -140,7 +141,7 @@ def object_disturbance(params: SensorParameters, rng: np.random.Generator) -> np
         The vehicle's calibration stream (drawn after its calibration residual).
     """
     v = rng.standard_normal(3)
-    return _ro(params.mag_object_disturbance * v / np.linalg.norm(v), (3,))
+    return read_only(params.mag_object_disturbance * v / np.linalg.norm(v), (3,))
 
 
 def declination_model(params: SensorParameters) -> np.ndarray:
@@ -154,7 +155,7 @@ def declination_model(params: SensorParameters) -> np.ndarray:
     a = math.radians(params.mag_declination_error)
     c, s = math.cos(a), math.sin(a)
     H = np.asarray(params.H_N, dtype=float)
-    return _ro([c * H[0] - s * H[1], s * H[0] + c * H[1], H[2]], (3,))
+    return read_only([c * H[0] - s * H[1], s * H[0] + c * H[1], H[2]], (3,))
 
 
 class Clock:
