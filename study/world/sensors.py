@@ -40,7 +40,6 @@ from typing import NamedTuple
 import numpy as np
 
 from mbs_models._jit import jit
-from mbs_models.rotations import rotation_to_rpy as matrix_to_rpy  # noqa: F401 (public name kept)
 from study.parameters.reader import read_only
 from study.parameters.sensors import SensorParameters
 from mbs_models.rotations import cross
