@@ -30,6 +30,8 @@ DEGRADATION_SCHEMA: dict[str, tuple[str, str]] = {
     "position_sigma_max": ("m", "pos"),
     "thruster_residual": ("N", "pos"),
     "thruster_fault_time": ("s", "pos"),
+    "recovery_ramp_time": ("s", "pos"),
+    "recovery_swarm_excess": ("m", "pos"),
 }
 
 
@@ -68,6 +70,10 @@ class DegradationParameters:
         |telemetry - expected thrust| above which a thruster is suspected [N].
     thruster_fault_time : float
         How long the residual must stay above the limit before the thruster is declared failed [s].
+    recovery_ramp_time : float
+        Time over which a potential the degradation had switched off comes back from zero force [s].
+    recovery_swarm_excess : float
+        Largest excess beyond the swarm sphere the swarm potential is evaluated at while it recovers [m].
     """
 
     neighbour_max_age: float
@@ -75,6 +81,8 @@ class DegradationParameters:
     position_sigma_max: float
     thruster_residual: float
     thruster_fault_time: float
+    recovery_ramp_time: float
+    recovery_swarm_excess: float
 
     @classmethod
     def from_values(cls, values) -> "DegradationParameters":

@@ -34,7 +34,7 @@ from study.vehicle.controllers import (
     attitude_wrench,
     clik_step,
 )
-from study.vehicle.degradation import ThrusterMonitor, fresh, reduced_allocator
+from study.vehicle.degradation import Recovery, ThrusterMonitor, fresh, reduced_allocator
 from study.vehicle.protocol import Inbox, Outbox, ScheduleClock
 from study.parameters.schedule import Schedule
 from study.vehicle.potentials import (
@@ -317,6 +317,9 @@ class VehicleAgent:
         dg = k.degradation
         self._monitor = (ThrusterMonitor(k.thruster_tau, k.control.dt, dg.thruster_residual, dg.thruster_fault_time)
                          if dg is not None and k.thruster_tau is not None else None)
+        # bumpless re-entry of the potentials the degradation switched off (reach: where eq. 6 and 8 end)
+        self._recovery = (Recovery(dg.recovery_ramp_time, dg.recovery_swarm_excess, k.gains.R,
+                                   max(2.0 * k.gains.R, k.gains.d_c)) if dg is not None else None)
         self._arm_ctrl = ArmController(k.dh, k.control)
         self._T_des = None
         if k.q_start is not None:             # the servos start at their commanded references
@@ -476,6 +479,9 @@ class VehicleAgent:
             env = object_environment_from_vehicle(k.object_half_sizes, eta_obj, R_ov, R_use, d_obs)
             obj_env = object_environment_force(env, k.gains.d_oe, k.gains.k_oe, d_min=D_MIN).sum(axis=0)
 
+        if ideal is None and self._recovery is not None:        # recovery hook (study.vehicle.degradation)
+            d_swarm = self._recovery.swarm(t, d_swarm)
+            d_neighbours = self._recovery.neighbours(t, others, d_neighbours)
         dist = Distances(np.zeros(3) if d_swarm is None else np.asarray(d_swarm, float),
                          np.asarray(d_neighbours, float).reshape(-1, 3), np.asarray(d_ee, float), d_obs)
         pid, alloc, arm = self._vehicle_ctrl.attitude_pid, self._alloc, self._arm_ctrl
