@@ -266,8 +266,10 @@ def test_the_departures_section_names_each_departure_with_the_tables_values(buil
         assert _flat(report_mod.departure_package_text(d)) in text, f"the package's choice for '{d.title}'"
     # the numbers come from the tables
     assert f"h = {params.simulation.step:g} s" in section
-    assert f"every {params.network.exchange_period:g} s" in section or \
-        f"every {report_mod._param_value('network.csv:exchange_period')} s" in section
+    from study.parameters.schedule import Schedule, n_vehicles_of
+    frame = Schedule(params.network, n_vehicles_of(params), params.control.dt).frame
+    assert f"every {frame:.3g} s at {params.network.bit_rate:g} bit/s" in section, \
+        f"the exchange departure must give the schedule's frame, {frame:.3g} s"
 
 
 @pytest.mark.slow
@@ -458,3 +460,32 @@ def test_the_units_studies_print_are_those_the_metrics_carry(stored):
         if spec.scenario:
             missing = [m for m in spec.metrics if not metric_unit(m)]
             assert not missing, f"study {name}: no unit known for {missing} (add them to METRIC_UNITS)"
+
+
+def test_a_departure_is_measured_from_the_departures_study_seed_by_seed():
+    """The departures study's base row (factors left empty: one at a time) against the row with the
+    sonar at the paper's side, same seed: claims passing, the failing claim named, both metric values."""
+    import math
+    import pandas as pd
+    from pathlib import Path
+    from study.analysis.claims import CLAIMS
+    nan = math.nan
+    groups = [c.group for c in CLAIMS]
+
+    def row(scan, feed, clearance, failing=()):
+        r = {"seed": 2015, "status": "done", "sonar_scan_period": scan, "weight_feedforward": feed,
+             "min_hull_obstacle_clearance": clearance, "estimation_error.obstacle_vectors.rms": 0.9,
+             "mission_passed": float(not failing)}
+        r.update({f"pass_{g}": 0.0 if g in failing else 1.0 for g in groups})
+        return r
+
+    df = pd.DataFrame([row(nan, nan, 0.22), row(0.0, nan, 0.213, failing=("final_sphere",)), row(nan, 0.0, 3.9)])
+    summary = {"factors": [{"name": "sonar_scan_period", "paper": 7.2}, {"name": "weight_feedforward", "paper": 1.0}]}
+    study = report_mod.StudyData(name="departures_quick", folder=Path("."), summary=summary, results=df)
+    data = types.SimpleNamespace(studies=[study])
+    text = report_mod._departures_study_effect("sonar", data)
+    n = len(groups)
+    assert f"{n} of {n} claims against {n - 1} of {n} claims" in text, text
+    assert report_mod.CLAIM_SHORT["final_sphere"] in text, f"the failing claim is not named: {text}"
+    assert "hull clearance 0.22 against 0.213 m" in text, text
+    assert "3.9" not in text, f"the feed-forward case leaked into the sonar's effect: {text}"

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import functools
 import io
 import json
 import math
@@ -1063,9 +1064,11 @@ DEPARTURES = (
               ("simulation.csv:step",), "implicit generalized-alpha at h = {simulation.csv:step} s",
               "h = {simulation.csv:step} s (implicit) against the paper's 1e-4 s (explicit ODE5)"),
     Departure("exchange", "Exchange period", "positions exchanged every second (sec. 2.2)",
-              ("network.csv:exchange_period",), "one exchange frame every {network.csv:exchange_period} s: the frame "
-              "of all vehicles does not fit into 1 s at the modem's bit rate",
-              "positions exchanged every {network.csv:exchange_period} s against the paper's 1 s"),
+              ("network.csv:bit_rate", "network.csv:exchange_period"), "one exchange frame every {frame} s at "
+              "{network.csv:bit_rate} bit/s: the slots hold the modem's preamble and acquisition, the travel over the "
+              "range and the clock guard, so the frame of all vehicles does not fit into 1 s (frames up to "
+              "{network.csv:exchange_period} s are accepted)",
+              "positions exchanged every {frame} s against the paper's 1 s"),
 )
 
 
@@ -1077,9 +1080,19 @@ def _param_value(ref: str) -> str:
     raise KeyError(f"{fname} has no row {sym!r} (departures of the report)")
 
 
+@functools.lru_cache(maxsize=1)
+def _frame_length() -> str:
+    """The exchange frame the schedule derives from the tables of params/ (s), as the report prints it."""
+    from study.parameters import load_parameters
+    from study.parameters.schedule import Schedule, n_vehicles_of
+    p = load_parameters()
+    return _fmt(Schedule(p.network, n_vehicles_of(p), p.control.dt).frame)
+
+
 def departure_package_text(d: Departure, short: bool = False) -> str:
     """The package's choice in words, its numbers read from the tables (``short``: the summary's line)."""
-    return re.sub(r"\{([^}]+)\}", lambda m: _param_value(m.group(1)), d.short if short and d.short else d.package)
+    return re.sub(r"\{([^}]+)\}", lambda m: _frame_length() if m.group(1) == "frame" else _param_value(m.group(1)),
+                  d.short if short and d.short else d.package)
 
 
 def _study(data: ReportData, base: str):
@@ -1120,12 +1133,72 @@ def departure_effect(d: Departure, data: ReportData) -> str:
         return ("no step check is stored with these results (`make stepcheck` compares h, h/2 and h/4); the "
                 f"table's step row records an earlier check: {note}" if note else
                 "not measured: `make stepcheck` compares h, h/2 and h/4.")
-    if d.key == "exchange":
-        s = _study(data, "acoustics")
-        note = (f" The stored study {s.name} varies the modem delay and loss, not this period." if s is not None
-                else "")
-        return "not measured by a stored study: no shipped study varies the exchange period." + note
+    if d.key in _DEPARTURE_FACTORS:
+        return _departures_study_effect(d.key, data)
     return "not measured by a stored study: no shipped study varies it."
+
+
+#: Departure -> (factor of the ``departures`` study, its paper-side level in words, metrics worth naming).
+_DEPARTURE_FACTORS = {
+    "sonar": ("sonar_scan_period", "the idealised echosounder",
+              (("min_hull_obstacle_clearance", "hull clearance", "m"),
+               ("estimation_error.obstacle_vectors.rms", "obstacle-vector error rms", "m"))),
+    "feedforward": ("weight_feedforward", "the potentials-only law",
+                    (("min_hull_obstacle_clearance", "hull clearance", "m"),
+                     ("max_thruster_force", "largest thrust", "N"), ("max_roll_pitch", "largest roll or pitch", "rad"))),
+    "exchange": ("modem_bit_rate", "the datasheet's 13900 bit/s (the shortest frame)",
+                 (("min_hull_obstacle_clearance", "hull clearance", "m"),
+                  ("estimation_error.neighbour_vectors.rms", "neighbour-vector error rms", "m"))),
+}
+
+
+def _departures_study_effect(key: str, data: ReportData) -> str:
+    """The package's default against the paper-side level of one factor of the stored ``departures`` study,
+    seed by seed: claims passing (and which fail), and the metrics that factor moves."""
+    from study.analysis.claims import CLAIMS
+    factor, paper_side, metrics = _DEPARTURE_FACTORS[key]
+    s = _study(data, "departures")
+    if s is None or s.results is None or factor not in s.results.columns:
+        return "not measured by a stored study: `make sweep STUDY=departures` measures it."
+    df = s.results[s.results.status == "done"]
+    base = {f["name"]: f.get("paper") for f in (s.summary.get("factors") or [])}
+    if factor not in base or base[factor] is None:
+        return f"not measured: the stored study {s.name} has no base level for {factor}."
+    # one at a time: a factor left at its base level is stored empty
+    df = df.fillna({name: b for name, b in base.items() if name in df.columns and b is not None})
+
+    def at(level):            # rows with every other factor at its base and this one at ``level``
+        m = df[factor] == level
+        for name, b in base.items():
+            if name != factor:
+                m &= df[name] == b
+        return df[m].set_index("seed")
+
+    other = [v for v in df[factor].dropna().unique() if v != base[factor]]
+    if not other:
+        return "not measured: the stored departures study holds no case away from the package's default."
+    pkg, alt = at(base[factor]), at(other[0])
+    seeds = sorted(set(pkg.index) & set(alt.index))
+    if not seeds:
+        return "not measured: the stored departures study has no seed with both levels done."
+    groups = [c.group for c in CLAIMS]
+
+    def claims_text(r):
+        if "mission_passed" not in r or not math.isfinite(r["mission_passed"]):
+            return "claims not stored"
+        failed = [CLAIM_SHORT.get(g, g) for g in groups if r.get(f"pass_{g}") == 0.0]
+        evaluated = [g for g in groups if math.isfinite(r.get(f"pass_{g}", float("nan")))]
+        n_ok = len(evaluated) - len(failed)
+        return f"{n_ok} of {len(evaluated)} claims" + (f" (fails: {', '.join(failed)})" if failed else "")
+
+    parts = []
+    for seed in seeds:
+        a, b = pkg.loc[seed], alt.loc[seed]
+        vals = "; ".join(f"{label} {_fmt(a[m])} against {_fmt(b[m])} {unit}" for m, label, unit in metrics
+                         if m in a and m in b)
+        parts.append(f"seed {seed}: {claims_text(a)} against {claims_text(b)}; {vals}")
+    return (f"measured (study {s.name}, the package's default against {paper_side}, every other choice at the "
+            f"package's default, full mission): " + " | ".join(parts) + ".")
 
 
 # ----------------------------------------------------------------------------------------------

@@ -224,7 +224,7 @@ class Store:
                 row[m] = float("nan") if v is None else float(v)
             row.update({"status": r.get("status", "pending"), "failure": r.get("failure"),
                         "wall_time": r.get("wall_time"), "commit": r.get("commit")})
-            if spec.design.kind == "montecarlo":
+            if spec.scenario is not None:            # a simulated case: its claims' verdicts beside its metrics
                 row.update(claim_columns(r.get("claims")))
             rows.append(row)
         df = pd.DataFrame(rows)
