@@ -6,14 +6,15 @@ import pandas as pd
 
 
 class Recorder:
-    """Columns of floats preallocated for ``n_rows`` samples (no per-step array growth).
+    """Columns of floats preallocated for ``n_rows`` samples (no per-step array growth), each row filled in
+    place (:meth:`next_row`, :meth:`commit`).
 
     Parameters
     ----------
     columns : sequence of str
         Column names, fixed at construction.
     n_rows : int
-        Capacity; :meth:`append` beyond it raises.
+        Capacity; :meth:`next_row` beyond it raises.
     """
 
     def __init__(self, columns, n_rows: int):
@@ -24,13 +25,15 @@ class Recorder:
         self._data = np.full((int(n_rows), len(self.columns)), np.nan)
         self.n = 0
 
-    def append(self, values: dict) -> None:
-        """Store one row; missing columns stay NaN, unknown names raise KeyError."""
+    def next_row(self) -> np.ndarray:
+        """The next row to fill in place (a view of the storage, NaN until written); it counts as stored
+        once :meth:`commit` is called, so a row abandoned half-filled never appears in :meth:`frame`."""
         if self.n >= self._data.shape[0]:
             raise IndexError(f"Recorder: capacity of {self._data.shape[0]} rows exceeded")
-        row = self._data[self.n]
-        for k, v in values.items():
-            row[self._index[k]] = v
+        return self._data[self.n]
+
+    def commit(self) -> None:
+        """Count the row :meth:`next_row` handed out as stored."""
         self.n += 1
 
     def frame(self) -> pd.DataFrame:

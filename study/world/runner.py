@@ -20,7 +20,7 @@ import numpy as np
 import exudyn as exu
 import pandas as pd
 
-from mbs_models.system import rotation_to_rpy
+from mbs_models.rotations import rpy_of
 from study import exits
 from study.parameters import ParameterError, load_parameters
 from study.world import kernels
@@ -180,25 +180,50 @@ def _row_keys(world: World) -> dict:
     return keys
 
 
-def _row(world: World, t: float, truth: dict) -> dict:
-    """One time-series row (the columns of :func:`columns`) from the truth and the agents' outputs."""
-    n = world.n
+def _row_layout(world: World, cols: list[str]) -> dict:
+    """Where :func:`_row` writes in a row of ``cols``: per vehicle and number of track rows one index array
+    in the order its values are gathered (:func:`_vehicle_columns`), one for its status and one for the
+    shared columns (built once per world)."""
+    layout = getattr(world, "_row_layout", None)
+    if layout is not None and layout["columns"] is cols:
+        return layout
     keys = _row_keys(world)
-    row = {"t": t}
+    at = {c: k for k, c in enumerate(cols)}
+    shared = ["t", *keys["obj"], "gd_x", "gd_y", "gd_z", "grasp_violation", "joint_violation"]
+    layout = {"columns": cols, "at": at, "keys": keys, "vehicle": {},
+              "status": [np.array([at[k] for k in keys["status"][i]], dtype=np.intp) for i in range(world.n)],
+              "shared": np.array([at[k] for k in shared], dtype=np.intp)}
+    world._row_layout = layout
+    return layout
+
+
+def _vehicle_columns(layout: dict, i: int, n_rows: int) -> np.ndarray:
+    """The columns of vehicle ``i``'s values in :func:`_row` when its agent reported ``n_rows`` obstacle rows:
+    the first ``n_rows`` of its track columns (an ideal run reports one row per obstacle, however many track
+    columns the scanning head's tracker has; the rest stay NaN), the others in full."""
+    idx = layout["vehicle"].get((i, n_rows))
+    if idx is None:
+        keys, v = layout["keys"], f"v{i + 1}_"
+        names = [*keys["pose"][i], *keys["q"][i], *keys["tracks"][i][:3 * n_rows], *keys["labels"][i][:n_rows]]
+        names += [k for group in ("echo", "forces", "est") for k in keys[group][i]]
+        names += [v + "dnb_err", v + "dnb_rms", v + "dee_err", v + "dsw_err"] + list(keys["dobs"][i])
+        names += [v + "saturated", v + "thrust_max", v + "grasp_force", v + "grasp_torque"]
+        idx = layout["vehicle"][(i, n_rows)] = np.array([layout["at"][k] for k in names], dtype=np.intp)
+    return idx
+
+
+def _row(world: World, t: float, truth: dict, row: np.ndarray, cols: list[str]) -> float:
+    """Fill ``row`` (one preallocated time-series row of the columns ``cols``, :func:`columns`) from the
+    truth and the agents' outputs; columns without a value stay as they are (NaN). Returns the grasp
+    weld violation the run's health check reads."""
+    layout = _row_layout(world, cols)
     poses = truth["poses"]
-    for i in range(n):
-        T = poses[i]
-        row.update(zip(keys["pose"][i], (T[0, 3], T[1, 3], T[2, 3], *rotation_to_rpy(T[:3, :3]).tolist())))
-        row.update(zip(keys["q"][i], truth["q"][i].tolist()))
-    To = truth["object"]
-    row.update(zip(keys["obj"], (To[0, 3], To[1, 3], To[2, 3], *rotation_to_rpy(To[:3, :3]).tolist())))
-    gd = world.scenario.trajectory(t)
-    row.update({"gd_x": gd[0], "gd_y": gd[1], "gd_z": gd[2]})
-    grasp = world.model.grasp_load_norms().tolist()       # force and torque of each weld
+    grasp = world.model.grasp_load_norms()                # force and torque of each weld
     scanning = bool(getattr(world, "scanning", False))
     positions = truth["positions"]
     centres, radii, max_range = world.obstacle_centres, world.obstacle_radii, world.sensor_params.echo_max_range
     m = len(radii)
+    gd = world.scenario.trajectory(t)
     for i, out in enumerate(world.outputs):
         f = out.forces
         rows = np.asarray(out.d_obstacles, float).reshape(-1, 3)
@@ -210,47 +235,44 @@ def _row(world: World, t: float, truth: dict) -> dict:
         else:
             labels = np.where(np.all(np.isfinite(rows), axis=1), np.arange(1.0, m + 1), np.nan)
         f_obs, d_obs, f_clutter = by_obstacle(labels, f.obstacles, rows, m)
-        row.update(zip(keys["tracks"][i], f.obstacles.ravel().tolist()))
-        row.update(zip(keys["labels"][i], labels.tolist()))
-        row.update(zip(keys["echo"][i], world.echo_source_counts(i).tolist()))
-        stacked = np.concatenate([f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f_obs.ravel(), f_clutter,
-                                  f.total])
-        row.update(zip(keys["forces"][i], stacked.tolist()))
-        row.update(zip(keys["est"][i], (*out.position_est.tolist(), *rotation_to_rpy(out.R_est).tolist())))
-        v = f"v{i+1}_"
         nb = out.d_neighbours
         d_nb = np.array(list(nb.values()), dtype=float).reshape(-1, 3)
         # estimation errors against the truth (ideal obstacle vectors as World.ideal_obstacle_vectors), compiled
         dnb_err, dnb_rms, dee_err, dobs, thrust_max = kernels.estimation_errors(
             positions, i, np.array(list(nb), dtype=np.int64), d_nb, np.asarray(out.d_ee, float),
             truth["ee"][i][:3, 3], d_obs, centres, radii, max_range, False, out.thrust)      # rows by identity
-        row[v + "dnb_err"], row[v + "dnb_rms"], row[v + "dee_err"] = dnb_err, dnb_rms, dee_err
         # the swarm vector eta_i - G_d the agent used against the true one (G_d: the planned path, where the
         # surface vehicle keeps station by eq. 20); NaN while the swarm potential did not act
         ds = out.d_swarm
-        row[v + "dsw_err"] = (math.nan if ds is None else
-                              math.sqrt(sum((ds[c] - (positions[i][c] - gd[c])) ** 2 for c in range(3))))
-        row.update(zip(keys["dobs"][i], dobs.tolist()))
-        row[v + "saturated"] = float(out.saturated)
-        row[v + "thrust_max"] = thrust_max
-        row[v + "grasp_force"], row[v + "grasp_torque"] = grasp[i]
+        dsw_err = (math.nan if ds is None else
+                   math.sqrt(sum((ds[c] - (positions[i][c] - gd[c])) ** 2 for c in range(3))))
+        T = poses[i]
+        k = min(len(rows), len(layout["keys"]["labels"][i]))          # the track rows that have columns
+        row[_vehicle_columns(layout, i, k)] = np.concatenate([
+            T[:3, 3], rpy_of(T[:3, :3]), truth["q"][i], f.obstacles[:k].ravel(), labels[:k],
+            world.echo_source_counts(i), f.swarm, f.polygon, f.collisions, f.ws, f.racoll, f_obs.ravel(), f_clutter,
+            f.total, out.position_est, rpy_of(out.R_est), (dnb_err, dnb_rms, dee_err, dsw_err), dobs,
+            (float(out.saturated), thrust_max), grasp[i]])
         st = out.status
         if st is not None:
-            row.update(zip(keys["status"][i], (float(st.neighbours_used), float(st.gd_used), float(st.holding),
-                                               st.position_sigma, float(st.failed_thrusters))))
+            row[layout["status"][i]] = (float(st.neighbours_used), float(st.gd_used), float(st.holding),
+                                        st.position_sigma, float(st.failed_thrusters))
+    To = truth["object"]
     viol = world.model.constraint_violation()
-    row["grasp_violation"] = max(viol["grasp_position"], viol["grasp_rotation"])
-    row["joint_violation"] = max(viol["joint_position"], viol["joint_axis"])
-    return row
+    grasp_violation = max(viol["grasp_position"], viol["grasp_rotation"])
+    row[layout["shared"]] = np.concatenate([
+        (t,), To[:3, 3], rpy_of(To[:3, :3]), gd[:3],
+        (grasp_violation, max(viol["joint_position"], viol["joint_axis"]))])
+    return grasp_violation
 
 
-def _health(truth: dict, row: dict) -> str | None:
+def _health(truth: dict, grasp_violation: float) -> str | None:
     for key in ("poses", "vel"):
         for x in truth[key]:
             if not np.all(np.isfinite(x)):
                 return f"non-finite vehicle {key}"
-    if not row["grasp_violation"] < MAX_GRASP_VIOLATION:
-        return f"grasp constraint violated by {row['grasp_violation']:.3g} (> {MAX_GRASP_VIOLATION} m)"
+    if not grasp_violation < MAX_GRASP_VIOLATION:
+        return f"grasp constraint violated by {grasp_violation:.3g} (> {MAX_GRASP_VIOLATION} m)"
     speed = max(np.linalg.norm(v) for v in truth["vel"])
     if not speed < MAX_SPEED:
         return f"vehicle speed {speed:.3g} m/s (> {MAX_SPEED} m/s)"
@@ -328,11 +350,12 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
             if state["k"] == 1:                       # start in equilibrium: thrusters already at their command
                 for dyn, cmd in zip(world.thrusters, world.commands):
                     dyn.reset(cmd)
-            with clock("row"):
-                row = _row(world, t, truth)
             with clock("store"):
-                rec.append(row)
-            cause = _health(truth, row)
+                row = rec.next_row()
+            with clock("row"):
+                grasp_violation = _row(world, t, truth, row, rec.columns)
+                rec.commit()
+            cause = _health(truth, grasp_violation)
             if cause is not None:
                 state["failure"] = f"diverged at t = {t:.2f} s: {cause}"
                 # a pre-step function returning False does not stop Exudyn; an exception does
@@ -384,10 +407,11 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
             truth = world.read_truth()
         with clock("agents"):
             world.control_step(t_end, truth)
-        with clock("row"):
-            row = _row(world, t_end, truth)
         with clock("store"):
-            rec.append(row)
+            row = rec.next_row()
+        with clock("row"):
+            _row(world, t_end, truth, row, rec.columns)
+            rec.commit()
     wall = time.perf_counter() - wall0
     if progress:
         print(file=sys.stderr)

@@ -14,7 +14,7 @@ Parts of a scenario run (the names the runner and the model use):
 * ``agents``: the control step (sensors, the vehicles' software, network: ``World.control_step``);
 * ``vehicles``: within it, the agents' own steps (:meth:`study.vehicle.agent.VehicleAgent.step`, timed by
   ``World.timer``);
-* ``row``, ``store``: building one time-series row and storing it;
+* ``row``, ``store``: filling one time-series row in place, and taking the next row of the preallocated storage;
 * ``thrusters``: the thruster lag (``World.advance_thrusters``).
 
 The solver's own time is ``solve - fluid - hook``. Wall-clock accumulators (``time.perf_counter``, a

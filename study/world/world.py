@@ -211,8 +211,10 @@ class World:
         self.seabed = np.inf if self.scenario.seabed_depth is None else float(self.scenario.seabed_depth)
         m, k_obj, k_hull = len(self.obstacle_radii), len(self._object_spheres[1]), len(self._hull_spheres[1])
         self._echo_cache = None
-        # source kind of each sphere index of :meth:`echo_bodies` (the neighbours follow the object)
-        self._source_kind = np.concatenate([np.zeros(m, int), np.ones(k_obj, int),
+        # kind (index into ECHO_SOURCES) of each source of a held return, shifted by 2: the seabed (-2), no
+        # echo (-1, never held; 4, counted nowhere), then each sphere index of :meth:`echo_bodies` (the
+        # neighbours follow the object)
+        self._source_kind = np.concatenate([[3, 4], np.zeros(m, int), np.ones(k_obj, int),
                                             np.full(k_hull * (self.n - 1), 2, int)])
 
     def echo_bodies(self, i: int, truth: dict) -> tuple[np.ndarray, np.ndarray]:
@@ -242,16 +244,11 @@ class World:
 
     def echo_source_counts(self, i: int) -> np.ndarray:
         """How many of vehicle ``i``'s held returns came from each kind of :data:`ECHO_SOURCES` (world side)."""
-        out = np.zeros(len(ECHO_SOURCES))
         if not self.scanning:
-            return out
-        src = self.echo[i].sources
-        held = src[np.isfinite(self.echo[i].stamps)]
-        out[3] = np.count_nonzero(held == -2)
-        kinds = self._source_kind[held[held >= 0]]
-        for k in range(3):
-            out[k] = np.count_nonzero(kinds == k)
-        return out
+            return np.zeros(len(ECHO_SOURCES))
+        held = self.echo[i].sources[np.isfinite(self.echo[i].stamps)]
+        kinds = self._source_kind[held + 2]
+        return np.bincount(kinds, minlength=len(ECHO_SOURCES) + 1)[:len(ECHO_SOURCES)].astype(float)
 
     # -- truth ------------------------------------------------------------------------
     def surface_vehicle_position(self, t: float) -> np.ndarray:
