@@ -479,11 +479,14 @@ class VehicleAgent:
             env = object_environment_from_vehicle(k.object_half_sizes, eta_obj, R_ov, R_use, d_obs)
             obj_env = object_environment_force(env, k.gains.d_oe, k.gains.k_oe, d_min=D_MIN).sum(axis=0)
 
-        if ideal is None and self._recovery is not None:        # recovery hook (study.vehicle.degradation)
-            d_swarm = self._recovery.swarm(t, d_swarm)
-            d_neighbours = self._recovery.neighbours(t, others, d_neighbours)
-        dist = Distances(np.zeros(3) if d_swarm is None else np.asarray(d_swarm, float),
-                         np.asarray(d_neighbours, float).reshape(-1, 3), np.asarray(d_ee, float), d_obs)
+        # recovery hook (study.vehicle.degradation): the potentials act on the governed vectors, the outputs
+        # keep the estimated ones (their estimation error is judged against the truth)
+        d_swarm_pot, d_nb_pot = d_swarm, d_neighbours
+        if ideal is None and self._recovery is not None:
+            d_swarm_pot = self._recovery.swarm(t, d_swarm)
+            d_nb_pot = self._recovery.neighbours(t, others, d_neighbours)
+        dist = Distances(np.zeros(3) if d_swarm_pot is None else np.asarray(d_swarm_pot, float),
+                         np.asarray(d_nb_pot, float).reshape(-1, 3), np.asarray(d_ee, float), d_obs)
         pid, alloc, arm = self._vehicle_ctrl.attitude_pid, self._alloc, self._arm_ctrl
         q_meas = np.asarray(r.q, float)
         q_ref = q_meas.copy() if arm.q_ref is None else arm.q_ref
