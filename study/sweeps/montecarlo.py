@@ -193,6 +193,8 @@ def _bars(rates, kinds, done, figs, out):
         for k, c in enumerate(failing):
             ax = fig.add_subplot(nrow, ncol, k + 1)
             _bar_panel(ax, by_kind[by_kind.claim == c.group], kinds, c.group, colour=f"C{1 + k % 8}")
+            if k % ncol == 0:                      # one label a row: the panels share the 0-1 scale
+                ax.set_ylabel("pass rate over seeds (and onsets)", fontsize=7)
         fig.suptitle("pass rate per fault kind of each claim that fails somewhere (95 % Wilson intervals)", fontsize=9)
         fig.tight_layout()
         save_figure(fig, out, "passrate_claims", figs,
