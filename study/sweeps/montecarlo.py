@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
+from matplotlib.ticker import MaxNLocator
 
 from study.analysis.claims import CLAIMS, wilson_interval
 from study.sweeps.common import save_figure
@@ -315,6 +316,7 @@ def _worst_case(df, done, store, figs, out, notes):
     ax3.set_title("vehicle origin to the nearest sphere surface", fontsize=9)
     ax4.set_xlabel("t [s]")
     ax4.set_ylabel("vehicles")
+    ax4.yaxis.set_major_locator(MaxNLocator(integer=True))     # a count of vehicles: whole numbers only
     ax4.set_title("vehicles whose swarm potential acts", fontsize=9)
     ax2.legend(fontsize=7)
     fig.tight_layout()
