@@ -25,6 +25,20 @@ from study.world.sensors import imu_sample, pressure_reading, quantise, sonar_sw
 
 
 @jit
+def echo_source_counts(sources, stamps, kind_of, n_kinds):
+    """How many held returns (finite ``stamps``) came from each of ``n_kinds`` kinds: return ``k``'s kind is
+    ``kind_of[sources[k] + 2]`` (sources: sphere index, -2 seabed, -1 none; a kind >= ``n_kinds`` counts
+    nowhere), as floats (see :meth:`study.world.world.World.echo_source_counts`)."""
+    out = np.zeros(n_kinds)
+    for k in range(sources.shape[0]):
+        if np.isfinite(stamps[k]):
+            kind = kind_of[sources[k] + 2]
+            if kind < n_kinds:
+                out[kind] += 1.0
+    return out
+
+
+@jit
 def track_labels(position, rows, centres, radii, n_obstacles, seabed):
     """Label of each track row by the body whose surface is nearest to its point ``position - row``
     (1-based obstacle among the first ``n_obstacles`` spheres, 0 for any other sphere or the seabed,

@@ -211,6 +211,7 @@ class World:
         self.seabed = np.inf if self.scenario.seabed_depth is None else float(self.scenario.seabed_depth)
         m, k_obj, k_hull = len(self.obstacle_radii), len(self._object_spheres[1]), len(self._hull_spheres[1])
         self._echo_cache = None
+        self._echo_rows_kept = None
         # kind (index into ECHO_SOURCES) of each source of a held return, shifted by 2: the seabed (-2), no
         # echo (-1, never held; 4, counted nowhere), then each sphere index of :meth:`echo_bodies` (the
         # neighbours follow the object)
@@ -225,30 +226,42 @@ class World:
         both ask for them); vehicle ``i`` takes them all but its own hull."""
         cache = self._echo_cache
         if cache is None or cache[0] is not truth or cache[1] is not self.obstacle_centres:
-            oc, orad = self._object_spheres
-            hc, hrad = self._hull_spheres
+            oc, _ = self._object_spheres
+            hc, _ = self._hull_spheres
             To = truth["object"]
             parts = [self.obstacle_centres, oc @ To[:3, :3].T + To[:3, 3]]
             for j in range(self.n):
                 Tj = truth["poses"][j]
                 parts.append(hc @ Tj[:3, :3].T + Tj[:3, 3])
-            radii = np.concatenate([self.obstacle_radii, orad] + [hrad] * self.n)
-            cache = self._echo_cache = (truth, self.obstacle_centres, np.vstack(parts), radii, {})
-        _truth, _obstacles, centres, radii, per_vehicle = cache
+            cache = self._echo_cache = (truth, self.obstacle_centres, np.vstack(parts), self._echo_rows(), {})
+        _truth, _obstacles, centres, rows, per_vehicle = cache
         if i not in per_vehicle:
-            k_hull = len(self._hull_spheres[1])
-            own = len(radii) - k_hull * (self.n - i)          # vehicle i's hull rows: [own, own + k_hull)
-            keep = np.r_[0:own, own + k_hull:len(radii)]
-            per_vehicle[i] = (np.ascontiguousarray(centres[keep]), radii[keep])
+            keep, radii = rows[i]
+            per_vehicle[i] = (centres[keep], radii)
         return per_vehicle[i]
+
+    def _echo_rows(self) -> list:
+        """Per vehicle, the rows of every sphere of :meth:`echo_bodies` its head hears (all but its own hull's)
+        and their radii; they change only with the obstacles, so they are kept until those are replaced."""
+        kept = self._echo_rows_kept
+        if kept is not None and kept[0] is self.obstacle_centres and kept[1] is self.obstacle_radii:
+            return kept[2]
+        hrad = self._hull_spheres[1]
+        radii = np.concatenate([self.obstacle_radii, self._object_spheres[1]] + [hrad] * self.n)
+        rows = []
+        for i in range(self.n):
+            own = len(radii) - len(hrad) * (self.n - i)          # vehicle i's hull rows: [own, own + k_hull)
+            keep = np.r_[0:own, own + len(hrad):len(radii)]
+            rows.append((keep, radii[keep]))
+        self._echo_rows_kept = (self.obstacle_centres, self.obstacle_radii, rows)
+        return rows
 
     def echo_source_counts(self, i: int) -> np.ndarray:
         """How many of vehicle ``i``'s held returns came from each kind of :data:`ECHO_SOURCES` (world side)."""
         if not self.scanning:
             return np.zeros(len(ECHO_SOURCES))
-        held = self.echo[i].sources[np.isfinite(self.echo[i].stamps)]
-        kinds = self._source_kind[held + 2]
-        return np.bincount(kinds, minlength=len(ECHO_SOURCES) + 1)[:len(ECHO_SOURCES)].astype(float)
+        return kernels.echo_source_counts(self.echo[i].sources, self.echo[i].stamps, self._source_kind,
+                                          len(ECHO_SOURCES))
 
     # -- truth ------------------------------------------------------------------------
     def surface_vehicle_position(self, t: float) -> np.ndarray:
