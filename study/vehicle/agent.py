@@ -448,6 +448,7 @@ class VehicleAgent:
         # world position: horizontal propagator + depth from pressure (eq. 45)
         self._prop.predict(t, accel_world[:2])
         position = self._prop.position()
+        sigma = self._prop.sigma()          # the own position's horizontal 1-sigma, fixed until the next period
         ideal = r.ideal if k.mode == "ideal" else None
         if ideal is not None:
             R_use, d_neighbours, d_ee, d_obs = ideal.R_wv, ideal.d_neighbours, ideal.d_ee, ideal.d_obstacles
@@ -456,7 +457,7 @@ class VehicleAgent:
             R_use = R_wv
             gd = self._desired_position(t)
             d_swarm = None if (gd is None or not all(map(math.isfinite, position.tolist()))) else position - gd
-            if d_swarm is not None and dg is not None and self._prop.sigma() > dg.position_sigma_max:
+            if d_swarm is not None and dg is not None and sigma > dg.position_sigma_max:
                 d_swarm = None             # own estimate diverged: hold position (no pursuit of G_d)
             d_neighbours = nb_rows
             d_ee = d_ee_est
@@ -519,6 +520,6 @@ class VehicleAgent:
                            d_swarm=None if d_swarm is None else np.asarray(d_swarm, float),
                            status=DegradationStatus(
                                neighbours_used=len(d_nb), gd_used=bool(ideal is not None or d_swarm is not None),
-                               holding=bool(dg is not None and self._prop.sigma() > dg.position_sigma_max),
-                               position_sigma=self._prop.sigma(),
-                               failed_thrusters=0 if self._monitor is None else int(self._monitor.failed.sum())))
+                               holding=bool(dg is not None and sigma > dg.position_sigma_max),
+                               position_sigma=sigma,
+                               failed_thrusters=0 if self._monitor is None else self._monitor.n_failed))

@@ -33,9 +33,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from mbs_models._jit import jit
 from study.vehicle.controllers import ThrusterAllocator
 
-__all__ = ["ThrusterMonitor", "reduced_allocator", "fresh", "Recovery"]
+__all__ = ["ThrusterMonitor", "reduced_allocator", "fresh", "Recovery", "thruster_residuals"]
 
 #: Bound standing in for a failed thruster's range in the reduced allocation [N]: the allocator needs
 #: positive bounds; this one keeps the failed thruster's share at zero to within rounding.
@@ -61,30 +62,53 @@ class ThrusterMonitor:
         self.residual = float(residual)
         self.fault_time = float(fault_time)
         n = self.a.size
-        self._last_report = None
-        self._last_command = None
+        self._primed = False                   # a report and a command of an earlier period are held
+        self._last_report = np.zeros(n)
+        self._last_command = np.zeros(n)
         self._suspect_time = np.zeros(n)
         self.failed = np.zeros(n, dtype=bool)
         #: own time at which each thruster was declared failed (NaN: it responds)
         self.failed_at = np.full(n, np.nan)
+        #: how many thrusters are declared failed
+        self.n_failed = 0
 
     def update(self, t: float, report, command) -> bool:
         """Take this period's report (before the new command) and the command just computed; returns
-        True when a thruster was declared failed in this period."""
-        report = np.asarray(report, dtype=float)
-        new = False
-        if self._last_report is not None:
-            predicted = self.a * self._last_report + (1.0 - self.a) * self._last_command
-            off = np.abs(report - predicted) > self.residual
-            self._suspect_time = np.where(off, self._suspect_time + self.dt, 0.0)
-            now = (self._suspect_time >= self.fault_time - 1e-9) & ~self.failed
-            if now.any():
-                self.failed |= now
-                self.failed_at[now] = t
-                new = True
-        self._last_report = report
-        self._last_command = np.asarray(command, dtype=float).copy()
+        True when a thruster was declared failed in this period (:func:`thruster_residuals`, compiled)."""
+        new = thruster_residuals((self.a, self._last_report, self._last_command, self._suspect_time, self.failed,
+                                  self.failed_at), np.asarray(report, dtype=float), np.asarray(command, dtype=float),
+                                 float(t), (self.dt, self.residual, self.fault_time), self._primed)
+        self._primed = True
+        if new:
+            self.n_failed = int(self.failed.sum())
         return new
+
+
+@jit
+def thruster_residuals(state, report, command, t, limits, primed):
+    """The thruster monitor's step, in place on ``state`` = ``(a, last_report, last_command, suspect_time,
+    failed, failed_at)``: with an earlier period held (``primed``), the one-period prediction
+    ``a * last_report + (1 - a) * last_command`` against ``report``; a thruster off by more than the
+    residual adds ``dt`` to its suspect time (else it is reset), and one suspect for ``fault_time`` is
+    declared failed at ``t``. Then ``report`` and ``command`` are held for the next period.
+    ``limits`` = ``(dt, residual, fault_time)``; returns whether a thruster was declared failed now."""
+    a, last_report, last_command, suspect, failed, failed_at = state
+    dt, residual, fault_time = limits
+    new = False
+    if primed:
+        for k in range(a.shape[0]):
+            predicted = a[k] * last_report[k] + (1.0 - a[k]) * last_command[k]
+            if abs(report[k] - predicted) > residual:
+                suspect[k] = suspect[k] + dt
+            else:
+                suspect[k] = 0.0
+            if suspect[k] >= fault_time - 1e-9 and not failed[k]:
+                failed[k] = True
+                failed_at[k] = t
+                new = True
+    last_report[:] = report
+    last_command[:] = command
+    return new
 
 
 def reduced_allocator(H, max_thrust, failed) -> ThrusterAllocator:
