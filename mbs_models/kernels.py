@@ -1,6 +1,6 @@
 """Compiled read-outs of the model's coordinates and the fluid loads' per-body terms.
 
-:meth:`mbs_models.system.Model.kinematic_state` and ``constraint_violation`` read the true state
+:meth:`mbs_models.system.Model.kinematic_state`, ``constraint_violation`` and ``grasp_load_norms`` read the true state
 from one coordinate read (checked against Exudyn's own output calls in
 tests/test_model_readouts.py); :func:`hydro_terms` is the body-by-body form of
 :meth:`mbs_models.hydrodynamics.HydroLoads.generalized_terms`.
@@ -18,6 +18,19 @@ from mbs_models.rotations import rotation_of_euler_parameters
 @jit
 def _norm3(x, y, z):
     return math.sqrt(x * x + y * y + z * z)
+
+
+@jit
+def weld_load_norms(lam, rows):
+    """(n, 2) lengths of each weld's reaction force and torque: of ``lam[rows[i, :3]]`` and ``lam[rows[i, 3:6]]``,
+    ``lam`` the algebraic coordinates and ``rows[i]`` weld i's six Lagrange multipliers (force, then torque)."""
+    n = rows.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        for h in range(2):
+            a, b, c = lam[rows[i, 3 * h]], lam[rows[i, 3 * h + 1]], lam[rows[i, 3 * h + 2]]
+            out[i, h] = math.sqrt(a * a + b * b + c * c)
+    return out
 
 
 @jit

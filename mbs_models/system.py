@@ -244,8 +244,7 @@ class Model:
             sd = self.mbs.systemData
             idx = np.array([list(sd.GetObjectLTGAE(w))[:6] for w in self.grasp_joints], dtype=int)
             self._grasp_ae = idx
-        lam = np.asarray(self.mbs.systemData.GetAECoordinates())[idx]
-        return np.sqrt(np.stack([np.square(lam[:, :3]).sum(axis=1), np.square(lam[:, 3:]).sum(axis=1)], axis=1))
+        return kernels.weld_load_norms(np.asarray(self.mbs.systemData.GetAECoordinates(), dtype=float), idx)
 
     def constraint_violation(self) -> dict:
         """Largest violation of the revolute joints and of the grasp welds at the current state.
