@@ -337,7 +337,10 @@ def run_scenario(scenario, parameters=None, n_vehicles: int | None = None, durat
     state["t_print"] = wall0             # the first progress line after 2 s, not at the first period
 
     def hook(mbs, _t_solver):
-        with clock("hook"):
+        # a stop signal that arrives during the control period is raised at its end (exits.critical): numba
+        # boxes a NamedTuple result of a compiled function by calling Python, and the signal handler's
+        # exception raised in there ends the process with SIGSEGV instead of stopping the run
+        with clock("hook"), exits.critical():
             return control_hook(mbs)
 
     def control_hook(mbs):
