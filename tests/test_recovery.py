@@ -102,9 +102,9 @@ def blackout_run():
 def test_after_a_blackout_the_swarm_force_comes_back_without_a_step(blackout_run):
     ts = blackout_run.timeseries
     t = ts.t.to_numpy()
-    # the vector turns as the vehicle and G_d move: at most |F| (40 N) times the angle of a period's relative
-    # motion (about 0.02 m over 7 m, 0.003 rad), 0.12 N; 0.3 N allows for it with room, far below the steps of
-    # ten to hundreds of newtons an ungoverned return gives at this excess
+    # the vector turns as the vehicle and G_d move: at most |F| (22.5 N) times the angle of a period's relative
+    # motion (about 0.02 m over 7 m, 0.003 rad), 0.07 N; 0.3 N allows for it with room, far below the steps of
+    # ten to a hundred newtons an ungoverned return gives at this excess
     turn = 0.3
     excesses = []
     for i in range(1, 5):
@@ -116,7 +116,14 @@ def test_after_a_blackout_the_swarm_force_comes_back_without_a_step(blackout_run
         pos = ts[[f"v{i}_{c}" for c in "xyz"]].to_numpy()
         gd = ts[["gd_x", "gd_y", "gd_z"]].to_numpy()
         excesses.append(np.linalg.norm(pos[k] - gd[k]) - GAINS.R)
-        window = slice(k - 1, k + int(round(2 * DG.recovery_ramp_time / DT)))
+        # governed periods: the force is that of the limited excess, k_s L(t)^2 (to 0.1 % of the bound: the
+        # own clock's offset cancels in t - t_back); recovery ends when the true excess is within L, after
+        # which the plain potential's own changes (a fix moving the estimate) are nominal behaviour
+        limit = DG.recovery_swarm_excess * np.minimum(1.0, (t[k:] - t[k]) / DG.recovery_ramp_time)
+        governed = np.abs(np.linalg.norm(F[k:], axis=1) - GAINS.k_s * limit ** 2) <= 1e-3 * BOUND
+        n = int(np.argmin(governed)) if not governed.all() else governed.size
+        assert n >= int(round(1.0 / DT)), f"vehicle {i}: the return was governed for only {n} periods"
+        window = slice(k - 1, k + n)
         step = np.linalg.norm(np.diff(F[window], axis=0), axis=1).max()
         assert step <= RAMP_STEP + turn, \
             f"vehicle {i}: swarm force step {step:.2f} N after the blackout, ramp allows {RAMP_STEP:.2f} N"

@@ -148,11 +148,15 @@ class Recovery:
     on) makes the quadratic force several times its cruise value: a ramp alone removes the step but not the
     catch-up acceleration, which grows with the excess; a bound alone leaves a step of up to the bound. The ramp
     is sized to the least-damped mode of the grasped assembly a step excites, the bound to the cruise force
-    (``params/degradation.csv``, rows ``recovery_ramp_time`` and ``recovery_swarm_excess``). The price is a
-    slower catch-up: after a 60 s channel blackout at 150 s in the paper scenario (seed 2015) the swarm centre
-    was back within 5.3 m of G_d at 298 s rather than at 242 s, and trailed it by 10.0 m at most instead of
-    9.6 m, while the peak acceleration fell from 0.27 to 0.05 m/s^2 and the peak roll/pitch from 0.27 to
-    0.05 rad.
+    (``params/degradation.csv``, rows ``recovery_ramp_time`` and ``recovery_swarm_excess``). The bound also
+    bounds the speed at which a recovering swarm runs after G_d, and with it the speed at which it passes an
+    obstacle: the weak obstacle potential (Table 3) lets a fast swarm reach the sphere. A bound at about the
+    cruise force was chosen over a faster catch-up for that reason: with a 60 s channel blackout at 250 s (seed
+    2015) the least hull clearance of obstacle 2 was 0.136 m with it, -0.104 m without recovery and -0.145 m
+    with twice the excess (3 m, four times the force). The price is time: after the blackout at 150 s the swarm
+    centre trailed G_d by up to 10.1 m and was back within 5.3 m only once G_d stopped (417 s, against 242 s
+    without recovery), while the peak acceleration fell from 0.27 to 0.031 m/s^2 and the peak roll/pitch from
+    0.27 to 0.025 rad.
 
     A potential seen for the first time (the first G_d, a neighbour's first message) is not governed: the
     start of the mission is the nominal behaviour and stays as it was.
