@@ -78,9 +78,7 @@ def test_agent_holds_no_truth_at_run_time(params):
         worldly = sorted({type(o).__module__ + "." + type(o).__qualname__ for o in objs
                           if type(o).__module__.startswith(("study.world", "mbs_models.system", "exudyn"))})
         assert not worldly, f"agent {i + 1} holds objects of the world or the model at run time: {worldly}"
-        # may_share_memory (bounds only) first: the exact test is costly over every pair
-        shared = [a.shape for a in arrays for m in model_arrays
-                  if np.may_share_memory(a, m) and np.shares_memory(a, m)]
+        shared = [a.shape for a in arrays for m in model_arrays if np.shares_memory(a, m)]
         assert not shared, f"agent {i + 1} holds arrays sharing memory with the model: {shared}"
         k = agent.k
         assert not np.shares_memory(k.T_vehicle_base, w.model.base_in_vehicle), "T_vehicle_base is the model's array"
